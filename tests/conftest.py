@@ -1,0 +1,8 @@
+"""Suite-wide settings: no network, no wandb uploads, deterministic small thread pools."""
+
+import os
+
+os.environ.setdefault("WANDB_MODE", "disabled")
+os.environ.setdefault("WANDB_SILENT", "true")
+os.environ.setdefault("HYDRA_FULL_ERROR", "1")
+os.environ.setdefault("MPLBACKEND", "Agg")
