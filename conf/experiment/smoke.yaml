@@ -1,0 +1,26 @@
+# @package _global_
+# Smoke test of the sweep machinery (CI, notebook): Figure 1's grid shape at toy size:
+# PDE Model on 2x2 and 3x3 grids, the three algorithms, 2 seeds, 3 episodes of 10 steps.
+#   python -m pdrl.run -m +experiment=smoke && make figures
+defaults:
+  - override /env: pde_model
+  - override /hydra/launcher: local
+
+env:
+  horizon: 10
+
+train:
+  episodes: 3
+  progress: false     # no tqdm bars from parallel workers
+
+hydra:
+  job:
+    env_set:
+      WANDB_JOB_TYPE: smoke  # wandb job_type of every run of this sweep
+  sweep:
+    dir: sweeps/smoke_${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      seed: 0,1
+      action_dim: 4,9
+      algo: ddpg,ddpg_sep,ddpg_ad

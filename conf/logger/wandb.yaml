@@ -1,0 +1,8 @@
+# wandb: files in <run dir>/wandb; offline needs no network (`wandb sync <run dir>/wandb/...`
+# uploads later); logger.mode=online logs live. WANDB_MODE=disabled in the environment wins.
+name: wandb
+project: pdrl
+group: ${env.name}-k${action_dim}-${algo.name}   # dashboard: seed mean +- s.e. per group
+mode: offline           # offline | online | disabled
+entity: null
+tags: []

@@ -1,0 +1,27 @@
+"""Encoders, the paper's three actors (ddpg, ddpg_sep, ddpg_ad), the critic and noise."""
+
+from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
+from pdrl.agents.critic import Critic
+from pdrl.agents.encoders import CNNEncoder, MLPEncoder, make_encoder
+from pdrl.agents.ensemble import SharedInputEnsemble
+from pdrl.agents.exploration import NoiseConfig, make_exploration, noise_sigma
+from pdrl.agents.factory import ALGO_NAMES, ModelConfig, action_bounds, make_actor, make_critic
+
+__all__ = [
+    "ALGO_NAMES",
+    "CNNEncoder",
+    "Critic",
+    "DDPGActor",
+    "DescriptorActor",
+    "MLPEncoder",
+    "ModelConfig",
+    "NoiseConfig",
+    "SeparateActor",
+    "SharedInputEnsemble",
+    "action_bounds",
+    "make_actor",
+    "make_critic",
+    "make_encoder",
+    "make_exploration",
+    "noise_sigma",
+]

@@ -1,0 +1,112 @@
+"""State encoders: a temperature field ``(..., H, W)`` -> a feature vector ``(..., hidden)``.
+
+One family is shared by every actor and by the critic (paper sec. 7: the three actors differ
+only in their output layer), so a comparison between algorithms never hinges on the encoder.
+
+* ``mlp``: flatten -> ``layers`` x (Linear, ReLU). Cheap and sufficient for the PDE Model's
+  small ``d x d`` grids (36..256 cells).
+* ``cnn``: a patchify convolution (kernel = stride = ``patch``) mapping 50x50 to a 10x10 map
+  of 8 features, then the same ``layers`` x (Linear, ReLU) on the flattened map. About 0.12 M
+  multiply-adds per 50x50 field: one update per env step stays affordable on one CPU thread.
+* ``auto``: ``mlp`` when ``H * W <= MLP_MAX_CELLS`` (up to 32x32), else ``cnn``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+ENCODER_KINDS = ("auto", "mlp", "cnn")
+MLP_MAX_CELLS = 1024
+
+
+def resolve_encoder_kind(kind: str, field_shape: tuple[int, int]) -> str:
+    """``"mlp"`` or ``"cnn"`` for ``kind`` in :data:`ENCODER_KINDS` and a ``(H, W)`` field."""
+    if kind not in ENCODER_KINDS:
+        raise ValueError(f"model.encoder={kind!r} is not one of {ENCODER_KINDS}")
+    if kind != "auto":
+        return kind
+    return "mlp" if field_shape[0] * field_shape[1] <= MLP_MAX_CELLS else "cnn"
+
+
+def relu_mlp(n_in: int, hidden: int, layers: int) -> nn.Sequential:
+    """``layers`` x (Linear, ReLU): ``n_in -> hidden -> ... -> hidden``."""
+    sizes = [n_in] + [hidden] * layers
+    mods: list[nn.Module] = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        mods += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*mods)
+
+
+class _FieldEncoder(nn.Module):
+    """Base: accepts any leading batch dims; subclasses map ``(N, H, W) -> (N, hidden)``."""
+
+    def __init__(self, field_shape: tuple[int, int], hidden: int) -> None:
+        super().__init__()
+        self.field_shape = (int(field_shape[0]), int(field_shape[1]))
+        self.out_features = int(hidden)
+
+    def forward(self, field: torch.Tensor) -> torch.Tensor:
+        """``field``: ``(..., H, W)`` -> features ``(..., hidden)``."""
+        if tuple(field.shape[-2:]) != self.field_shape:
+            raise ValueError(
+                f"observation has spatial shape {tuple(field.shape[-2:])}, "
+                f"the encoder was built for {self.field_shape}"
+            )
+        lead = field.shape[:-2]
+        out = self._encode(field.reshape(-1, *self.field_shape))
+        return out.reshape(*lead, self.out_features)
+
+    def _encode(self, field: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+
+class MLPEncoder(_FieldEncoder):
+    """Flatten ``(N, H, W)`` then ``layers`` x (Linear, ReLU) of width ``hidden``."""
+
+    def __init__(self, field_shape: tuple[int, int], hidden: int, layers: int = 2) -> None:
+        super().__init__(field_shape, hidden)
+        self.net = relu_mlp(self.field_shape[0] * self.field_shape[1], hidden, layers)
+
+    def _encode(self, field: torch.Tensor) -> torch.Tensor:
+        return self.net(field.flatten(-2))
+
+
+class CNNEncoder(_FieldEncoder):
+    """Patchify convolution (kernel = stride = ``patch``), ReLU, then the MLP on the patches.
+
+    ``patch`` defaults to ``ceil(min(H, W) / 10)`` (5 for 50x50: a 10x10 map of ``channels``
+    learned patch features, each patch 0.1 x 0.1 of the floor, as fine as the densest paper
+    layout's actuators). Measured on one CPU thread (batch 64, 50x50), forward+backward costs
+    0.9 ms, against 3.3 ms for a conventional 3-convolution stack of the same width: the
+    backward pass of small 3x3 convolutions dominates DDPG's update otherwise.
+    """
+
+    def __init__(
+        self,
+        field_shape: tuple[int, int],
+        hidden: int,
+        layers: int = 2,
+        channels: int = 8,
+        patch: int | None = None,
+    ) -> None:
+        super().__init__(field_shape, hidden)
+        h, w = self.field_shape
+        p = patch if patch is not None else max(1, math.ceil(min(h, w) / 10))
+        self.conv = nn.Conv2d(1, channels, kernel_size=p, stride=p)
+        n_flat = channels * (h // p) * (w // p)
+        self.mlp = relu_mlp(n_flat, hidden, layers)
+
+    def _encode(self, field: torch.Tensor) -> torch.Tensor:
+        return self.mlp(torch.relu(self.conv(field.unsqueeze(1))).flatten(1))
+
+
+def make_encoder(
+    kind: str, field_shape: tuple[int, int], hidden: int, layers: int = 2
+) -> _FieldEncoder:
+    """Build the encoder named by ``kind`` (see :func:`resolve_encoder_kind`)."""
+    if resolve_encoder_kind(kind, field_shape) == "mlp":
+        return MLPEncoder(field_shape, hidden, layers=layers)
+    return CNNEncoder(field_shape, hidden, layers=layers)

@@ -1,0 +1,91 @@
+"""Build the TensorDict actor and critic of an algorithm from plain settings and env specs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict.nn import TensorDictModule
+from torchrl.data import Bounded
+
+from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
+from pdrl.agents.critic import Critic
+from pdrl.agents.encoders import make_encoder
+
+ALGO_NAMES = ("ddpg", "ddpg_sep", "ddpg_ad")
+OBS_KEY = "observation"
+DESCRIPTOR_KEY = "action_descriptors"
+ACTION_KEY = "action"
+VALUE_KEY = "state_action_value"
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Network sizes shared by the three actors and the critic (ours; the paper gives none).
+
+    ``hidden`` (h): encoder width, also the critic's hidden width; ``encoder_layers``: MLP
+    encoder depth; ``head_hidden`` (m): first head layer of ``ddpg``/``ddpg_ad``;
+    ``sep_hidden``: hidden width of each of ``ddpg_sep``'s ``k`` head networks;
+    ``descriptor_features``: ``raw`` (the paper's ``c``) or ``fourier`` features of ``c``.
+    """
+
+    encoder: str = "auto"
+    hidden: int = 128
+    encoder_layers: int = 2
+    head_hidden: int = 32
+    sep_hidden: int = 8
+    descriptor_features: str = "raw"
+    fourier_freqs: int = 4
+
+
+def action_bounds(action_spec: Bounded) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(low, high)`` of shape ``(k,)`` from a (possibly batched) ``Bounded`` action spec."""
+    k = action_spec.shape[-1]
+    low = action_spec.space.low.reshape(-1, k)[0].detach().cpu().float()
+    high = action_spec.space.high.reshape(-1, k)[0].detach().cpu().float()
+    return low, high
+
+
+def make_actor(
+    algo: str,
+    field_shape: tuple[int, int],
+    action_spec: Bounded,
+    model: ModelConfig,
+    descriptor_dim: int = 2,
+) -> TensorDictModule:
+    """The deterministic policy of ``algo`` as a ``TensorDictModule`` writing ``"action"``.
+
+    ``ddpg``/``ddpg_sep`` read ``"observation"``; ``ddpg_ad`` also reads
+    ``"action_descriptors"`` and so works for any number of descriptors.
+    """
+    if algo not in ALGO_NAMES:
+        raise ValueError(f"algo.name={algo!r} is not one of {ALGO_NAMES}")
+    low, high = action_bounds(action_spec)
+    k = action_spec.shape[-1]
+    encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
+    if algo == "ddpg":
+        net = DDPGActor(encoder, k, model.head_hidden, low, high)
+    elif algo == "ddpg_sep":
+        net = SeparateActor(encoder, k, model.sep_hidden, low, high)
+    else:
+        net = DescriptorActor(
+            encoder,
+            descriptor_dim,
+            model.head_hidden,
+            low,
+            high,
+            model.descriptor_features,
+            model.fourier_freqs,
+        )
+        return TensorDictModule(net, in_keys=[OBS_KEY, DESCRIPTOR_KEY], out_keys=[ACTION_KEY])
+    return TensorDictModule(net, in_keys=[OBS_KEY], out_keys=[ACTION_KEY])
+
+
+def make_critic(
+    field_shape: tuple[int, int], action_spec: Bounded, model: ModelConfig
+) -> TensorDictModule:
+    """``Q(x, u)`` as a ``TensorDictModule`` writing ``"state_action_value"`` ``(*B, 1)``."""
+    low, high = action_bounds(action_spec)
+    encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
+    net = Critic(encoder, action_spec.shape[-1], model.hidden, low, high)
+    return TensorDictModule(net, in_keys=[OBS_KEY, ACTION_KEY], out_keys=[VALUE_KEY])

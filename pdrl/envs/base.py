@@ -1,0 +1,268 @@
+"""Shared machinery of the pdrl environments: specs, actuators, horizon, resets and seeding.
+
+:class:`FieldControlEnv` is a natively batched TorchRL ``EnvBase`` (``batch_size=[num_envs]``)
+whose state is a temperature field ``T`` of shape ``(num_envs, H, W)``. A subclass supplies the
+physics through three hooks:
+
+- ``_begin_episodes(idx, uniforms) -> T0``: start new episodes for envs ``idx`` from their
+  episode's uniform draws, returning their initial fields ``(n, H, W)``;
+- ``_advance(u, source) -> (T_next, reward)``: integrate one env step for the whole batch;
+- ``_observation_extras() -> dict``: extra per-env observations (e.g. Heat Invader's fan switch).
+
+Randomness. Every random quantity of an episode is drawn at its reset from the env's own
+``torch.Generator`` (CPU), re-seeded from ``(seed, first_env_index + i, e)`` for env ``i``'s
+``e``-th episode. Env ``i`` of a batch therefore behaves exactly like a single env built with
+``first_env_index=i`` and the same seed, whatever the batch size, device or reset pattern, and
+``set_seed`` makes rollouts bitwise reproducible.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import Tensor
+from torchrl.data import Bounded, Categorical, Composite, TensorSpec, Unbounded
+from torchrl.envs import EnvBase
+
+from pdrl.envs.actuators import ADAPTERS, Layout, layout_for, make_adapter
+
+_MASK64 = (1 << 64) - 1
+
+
+def _splitmix64(x: int) -> int:
+    """One round of the splitmix64 finaliser on a Python int (exact 64-bit arithmetic)."""
+    x = (x + 0x9E3779B97F4A7C15) & _MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+def episode_seed(seed: int, env_index: int, episode: int) -> int:
+    """Seed (63-bit) of env ``env_index``'s ``episode``-th episode under the env seed ``seed``."""
+    x = _splitmix64(seed & _MASK64)
+    x = _splitmix64(x ^ (env_index & _MASK64))
+    return _splitmix64(x ^ (episode & _MASK64)) >> 1
+
+
+def check_number(name: str, value: object, *, low: float | None = None, positive: bool = False):
+    """Validate a scalar constant; raises ValueError naming it, its value and what is allowed."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if value != value or value in (float("inf"), float("-inf")):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    if low is not None and value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value!r}")
+    return value
+
+
+def check_int(name: str, value: object, *, low: int = 1) -> int:
+    """Validate an integer constant (``>= low``)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+    return value
+
+
+class FieldControlEnv(EnvBase):
+    """Batched control of a scalar field through ``k`` actuators (see module docstring).
+
+    Keys (batch dim ``B = num_envs`` first): ``"observation"`` ``(B, H, W)`` float32 field,
+    ``"action_descriptors"`` ``(B, k, 2)`` normalised actuator centres, ``"action"`` ``(B, k)``
+    bounded by ``[ACTION_LOW, ACTION_HIGH]``, ``"reward"`` ``(B, 1)``, ``"done"`` /
+    ``"terminated"`` / ``"truncated"`` ``(B, 1)`` bool. ``terminated`` is always False; an
+    episode is truncated after ``horizon`` steps.
+
+    Actions outside the bounds are clipped to them (the reward's action cost uses the clipped
+    action); an action of the wrong shape or with non-finite entries raises ``ValueError``.
+    """
+
+    ACTION_LOW: float
+    ACTION_HIGH: float
+    EPISODE_DRAWS: int  # uniforms drawn per episode reset
+
+    def __init__(
+        self,
+        *,
+        grid_shape: tuple[int, int],
+        action_dim: int,
+        num_envs: int,
+        device: torch.device | str,
+        seed: int | None,
+        horizon: int,
+        adapter: str,
+        adapter_sigma: float | None,
+        layout: Layout | None,
+        first_env_index: int,
+    ) -> None:
+        num_envs = check_int("num_envs", num_envs)
+        horizon = check_int("horizon", horizon)
+        first_env_index = check_int("first_env_index", first_env_index, low=0)
+        if adapter not in ADAPTERS:
+            raise ValueError(f"adapter must be one of {ADAPTERS}, got {adapter!r}")
+        if adapter_sigma is not None:
+            check_number("adapter_sigma", adapter_sigma, positive=True)
+        if layout is None:
+            layout = layout_for(check_int("action_dim", action_dim), grid_shape)
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self._horizon = horizon
+        self._first_env_index = first_env_index
+        self.grid_shape = grid_shape
+        self._adapter_kind = adapter
+        self._adapter_sigma = adapter_sigma
+        self.register_buffer("_field", torch.zeros(num_envs, *grid_shape, device=self.device))
+        self.register_buffer("_steps", torch.zeros(num_envs, dtype=torch.long, device=self.device))
+        self._episodes = [0] * num_envs
+        self._generator = torch.Generator(device="cpu")
+        self.register_buffer("_descriptors", None)
+        self.set_layout(layout)
+        self._set_seed(seed)
+
+    # ----------------------------------------------------------------- public properties
+    @property
+    def num_envs(self) -> int:
+        return int(self.batch_size[0])
+
+    @property
+    def horizon(self) -> int:
+        """Steps per episode (the episode is truncated after this many steps)."""
+        return self._horizon
+
+    @property
+    def action_dim(self) -> int:
+        """Number of actuators ``k``."""
+        return self.layout.k
+
+    @property
+    def seed(self) -> int:
+        return self._seed
+
+    @property
+    def field(self) -> Tensor:
+        """Current temperature field ``(B, H, W)`` (read-only view of the state)."""
+        return self._field
+
+    # ----------------------------------------------------------------- actuators
+    def set_layout(self, layout: Layout) -> None:
+        """Swap the actuators (added, removed or moved); specs, descriptors and adapter follow.
+
+        The field and the episode clocks are kept; the next ``step`` expects ``(B, layout.k)``.
+        """
+        if not isinstance(layout, Layout):
+            raise TypeError(f"layout must be a pdrl.envs.actuators.Layout, got {type(layout)}")
+        if layout.grid_shape != tuple(self.grid_shape):
+            raise ValueError(
+                f"layout is for a {layout.grid_shape} grid but this env's grid is {self.grid_shape}"
+            )
+        self.layout = layout
+        self.adapter = make_adapter(
+            self._adapter_kind, layout, self._adapter_sigma, device=self.device
+        )
+        self._descriptors = layout.centres.to(self.device, copy=True)
+        locked = self.is_spec_locked
+        self.set_spec_lock_(False)
+        self._build_specs()
+        self.set_spec_lock_(locked)
+
+    def _build_specs(self) -> None:
+        b, k = self.num_envs, self.layout.k
+        self.observation_spec = Composite(
+            observation=Unbounded(shape=(b, *self.grid_shape), dtype=torch.float32),
+            action_descriptors=Bounded(0.0, 1.0, shape=(b, k, 2), dtype=torch.float32),
+            **self._extra_observation_specs(),
+            shape=(b,),
+            device=self.device,
+        )
+        self.action_spec = Bounded(
+            self.ACTION_LOW, self.ACTION_HIGH, shape=(b, k), dtype=torch.float32, device=self.device
+        )
+        self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32, device=self.device)
+        flag = Categorical(2, shape=(b, 1), dtype=torch.bool, device=self.device)
+        self.done_spec = Composite(
+            done=flag,
+            terminated=flag.clone(),
+            truncated=flag.clone(),
+            shape=(b,),
+            device=self.device,
+        )
+
+    def _extra_observation_specs(self) -> dict[str, TensorSpec]:
+        return {}
+
+    def _observation_extras(self) -> dict[str, Tensor]:
+        return {}
+
+    # ----------------------------------------------------------------- seeding
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is None:
+            seed = int(torch.randint(0, 2**62, (), dtype=torch.int64).item())
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise ValueError(f"seed must be an int or None, got {seed!r}")
+        self._seed = seed
+        self._episodes = [0] * self.num_envs
+
+    def _draw_episodes(self, idx: list[int]) -> Tensor:
+        """``(len(idx), EPISODE_DRAWS)`` float32 uniforms in [0, 1) on ``self.device``; one fresh
+        episode for each listed env (its episode counter advances)."""
+        draws = torch.empty(len(idx), self.EPISODE_DRAWS, dtype=torch.float64)
+        for row, i in enumerate(idx):
+            self._generator.manual_seed(
+                episode_seed(self._seed, self._first_env_index + i, self._episodes[i])
+            )
+            self._episodes[i] += 1
+            draws[row] = torch.rand(
+                self.EPISODE_DRAWS, generator=self._generator, dtype=torch.float64
+            )
+        return draws.to(self.device, torch.float32)
+
+    # ----------------------------------------------------------------- TorchRL hooks
+    def _output(self, reward: Tensor | None) -> TensorDict:
+        truncated = (self._steps >= self._horizon).unsqueeze(-1)
+        out = {
+            "observation": self._field,
+            "action_descriptors": self._descriptors.expand(self.num_envs, -1, -1),
+            **self._observation_extras(),
+            "done": truncated,
+            "terminated": torch.zeros_like(truncated),
+            "truncated": truncated,
+        }
+        if reward is not None:
+            out["reward"] = reward.unsqueeze(-1)
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDict:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        if mask is None:
+            idx = list(range(self.num_envs))
+        else:
+            idx = mask.reshape(self.num_envs, -1).any(-1).nonzero().flatten().tolist()
+        if idx:
+            rows = torch.tensor(idx, device=self.device)
+            field = self._field.clone()
+            field[rows] = self._begin_episodes(rows, self._draw_episodes(idx))
+            self._field = field
+            self._steps = self._steps.index_fill(0, rows, 0)
+        return self._output(None)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDict:
+        u = self._checked_action(tensordict.get("action"))
+        field, reward = self._advance(u, self.adapter(u))
+        self._field = field
+        self._steps = self._steps + 1
+        return self._output(reward)
+
+    def _checked_action(self, action: Tensor) -> Tensor:
+        expected = (self.num_envs, self.layout.k)
+        if not isinstance(action, Tensor) or tuple(action.shape) != expected:
+            shape = tuple(action.shape) if isinstance(action, Tensor) else type(action)
+            raise ValueError(f"action must have shape {expected} (num_envs, k), got {shape}")
+        if not torch.isfinite(action).all():
+            raise ValueError("action contains non-finite values")
+        return action.to(torch.float32).clamp(self.ACTION_LOW, self.ACTION_HIGH)
+
+    # ----------------------------------------------------------------- physics hooks
+    def _begin_episodes(self, idx: Tensor, uniforms: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+        raise NotImplementedError

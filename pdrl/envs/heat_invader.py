@@ -1,0 +1,189 @@
+"""Heat Invader domain (paper eq. 1, 2; section 6.2, Fig. 2): cooling a room against moving
+heat sources.
+
+``dT/dt = div(1/Pe grad T) - div(v T) + S_o(z, t) + a(z, t)`` on the floor ``[0, 1]^2``, a
+``50 x 50`` finite-volume grid with insulated (zero-flux) walls; comfortable temperature 0.
+``S_o`` is one or two Gaussian "invaders" moving on straight paths reflected at the walls;
+``a = I(C, u)`` is the cooling of ``k`` air conditioners, ``u in [-0.5, 0]^k``. The fan blows a
+divergence-free circulation ``v`` (stream function ``~ sin(pi x) sin(pi y)``, no flow through the
+walls) while the mean commanded cooling exceeds ``fan_threshold`` of the maximum.
+Reward (eq. 2): ``r = -(energy_cost * mean_i |u_i| + fan_cost * fan_on)
+- (1/|Z|) * |{z : |T(z, t+1)| > T*}|``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+from torchrl.data import Categorical, TensorSpec
+
+from pdrl.envs.actuators import Layout
+from pdrl.envs.base import FieldControlEnv, check_int, check_number
+from pdrl.envs.sources import gaussian_bumps, reflect_unit
+from pdrl.pde import ConvectionDiffusionSolver, Grid, circulation_velocity
+
+
+class HeatInvaderEnv(FieldControlEnv):
+    """Batched Heat Invader env (see module docstring); keys and clipping as in
+    :class:`~pdrl.envs.base.FieldControlEnv`, plus ``"fan_on"`` ``(B, 1)`` bool (the fan
+    state during the last step, for logging). Action ``u in [-0.5, 0]^k`` (paper).
+
+    Constants (P = the paper's, O = ours; the paper's supplement with its values is unavailable):
+
+    ======================  ==============  ===  ===============================================
+    ``grid_size``           50              P    50 x 50 state grid
+    ``action_dim``          25/50/100/200   P    layouts 5x5, 5x10, 10x10, 10x20
+    action bounds           [-0.5, 0]       P    cooling only
+    ``comfort_threshold``   0.5             O    ``T*`` (paper: a predefined threshold)
+    ``diffusivity``         0.01            O    ``1/Pe``
+    ``dt``                  0.1             O    env step (time units)
+    ``horizon``             50              O    steps per episode, a truncation
+    ``energy_cost``         0.1             O    ``cost(u)`` weight on ``mean_i |u_i|``
+    ``fan_cost``            0.05            O    cost per step while the fan runs
+    ``fan_peak_speed``      0.5             O    max face speed of the circulation
+    ``fan_threshold``       0.5             O    fan ON iff mean cooling > this x max cooling
+    ``invader_amplitude``   3.0             O    peak heating rate of an invader
+    ``invader_width``       0.12            O    Gaussian standard deviation
+    ``invader_speed``       0.1             O    straight path, random direction, reflected
+    ``min/max_invaders``    1 / 2           O    invaders per episode ~ U{min..max}
+    ``invader_margin``      0.15            O    start positions ~ U[margin, 1 - margin]^2
+    ======================  ==============  ===  ===============================================
+
+    Each episode starts from the comfortable field ``T = 0``. With these values (16 episodes,
+    seed 0, ``python -m pdrl.baselines``) zero action, maximal cooling and the proportional
+    controller earn -0.45, -0.67 and -0.30 per step (the same for k = 25...200): the room
+    overheats without control and overcools, paying for the fan, under full cooling, so the
+    task is worth learning, on the paper's Fig. 2 scale (about -0.6 to -0.15).
+
+    Args:
+        action_dim: number of air conditioners ``k`` (layout from ``layout_for``).
+        num_envs, device, seed, layout, adapter, adapter_sigma, solver_method,
+        first_env_index: as in :class:`~pdrl.envs.pde_model.PDEModelEnv`.
+    """
+
+    ACTION_LOW = -0.5
+    ACTION_HIGH = 0.0
+
+    def __init__(
+        self,
+        action_dim: int = 100,
+        num_envs: int = 1,
+        device: torch.device | str = "cpu",
+        seed: int | None = None,
+        *,
+        grid_size: int = 50,
+        diffusivity: float = 0.01,
+        dt: float = 0.1,
+        horizon: int = 50,
+        comfort_threshold: float = 0.5,
+        energy_cost: float = 0.1,
+        fan_cost: float = 0.05,
+        fan_peak_speed: float = 0.5,
+        fan_threshold: float = 0.5,
+        invader_amplitude: float = 3.0,
+        invader_width: float = 0.12,
+        invader_speed: float = 0.1,
+        min_invaders: int = 1,
+        max_invaders: int = 2,
+        invader_margin: float = 0.15,
+        adapter: str = "partition",
+        adapter_sigma: float | None = None,
+        solver_method: str = "exponential",
+        layout: Layout | None = None,
+        first_env_index: int = 0,
+    ) -> None:
+        grid_size = check_int("grid_size", grid_size)
+        self.diffusivity = check_number("diffusivity", diffusivity, positive=True)
+        self.dt = check_number("dt", dt, positive=True)
+        self.comfort_threshold = check_number("comfort_threshold", comfort_threshold, low=0.0)
+        self.energy_cost = check_number("energy_cost", energy_cost, low=0.0)
+        self.fan_cost = check_number("fan_cost", fan_cost, low=0.0)
+        self.fan_peak_speed = check_number("fan_peak_speed", fan_peak_speed, positive=True)
+        self.fan_threshold = check_number("fan_threshold", fan_threshold, low=0.0)
+        self.invader_amplitude = check_number("invader_amplitude", invader_amplitude, low=0.0)
+        self.invader_width = check_number("invader_width", invader_width, positive=True)
+        self.invader_speed = check_number("invader_speed", invader_speed, low=0.0)
+        self.min_invaders = check_int("min_invaders", min_invaders, low=0)
+        self.max_invaders = check_int("max_invaders", max_invaders)
+        if max_invaders < min_invaders:
+            raise ValueError(f"max_invaders={max_invaders} must be >= min_invaders={min_invaders}")
+        self.invader_margin = check_number("invader_margin", invader_margin, low=0.0)
+        if invader_margin >= 0.5:
+            raise ValueError(f"invader_margin must be in [0, 0.5), got {invader_margin}")
+        self.EPISODE_DRAWS = 1 + 3 * self.max_invaders  # count; (x, y, heading) per invader
+        grid = Grid(grid_size, grid_size)
+        super().__init__(
+            grid_shape=grid.shape,
+            action_dim=action_dim,
+            num_envs=num_envs,
+            device=device,
+            seed=seed,
+            horizon=horizon,
+            adapter=adapter,
+            adapter_sigma=adapter_sigma,
+            layout=layout,
+            first_env_index=first_env_index,
+        )
+        velocity = circulation_velocity(grid, self.fan_peak_speed, self.device, torch.float32)
+        self.solver = ConvectionDiffusionSolver(
+            grid,
+            self.diffusivity,
+            self.dt,
+            "neumann",
+            velocity=velocity,
+            method=solver_method,
+            device=self.device,
+        )
+        centres = grid.cell_centres(self.device, torch.float32)
+        self.register_buffer("_x", centres[0, :, 0].contiguous())
+        self.register_buffer("_y", centres[:, 0, 1].contiguous())
+        b, m = self.num_envs, self.max_invaders
+        self.register_buffer("_start", torch.zeros(b, m, 2, device=self.device))
+        self.register_buffer("_velocity", torch.zeros(b, m, 2, device=self.device))
+        self.register_buffer("_amplitude", torch.zeros(b, m, device=self.device))
+        self.register_buffer("_fan_on", torch.zeros(b, dtype=torch.bool, device=self.device))
+
+    def _extra_observation_specs(self) -> dict[str, TensorSpec]:
+        return {"fan_on": Categorical(2, shape=(self.num_envs, 1), dtype=torch.bool)}
+
+    def _observation_extras(self) -> dict[str, Tensor]:
+        return {"fan_on": self._fan_on.unsqueeze(-1)}
+
+    def invaders(self, time_offset: float = 0.0) -> tuple[Tensor, Tensor]:
+        """Invader centres ``(B, M, 2)`` at each env's current time (+ ``time_offset``) and
+        their amplitudes ``(B, M)`` (0 for the unused slots of episodes with fewer invaders)."""
+        t = (self._steps.to(torch.float32) * self.dt + time_offset).view(-1, 1, 1)
+        return reflect_unit(self._start + self._velocity * t), self._amplitude
+
+    def _begin_episodes(self, idx: Tensor, uniforms: Tensor) -> Tensor:
+        n, m = len(idx), self.max_invaders
+        span = self.max_invaders - self.min_invaders + 1
+        count = self.min_invaders + (uniforms[:, 0] * span).long().clamp_max(span - 1)
+        per = uniforms[:, 1:].view(n, m, 3)
+        start = self.invader_margin + (1.0 - 2.0 * self.invader_margin) * per[..., 0:2]
+        heading = 2.0 * math.pi * per[..., 2]
+        velocity = self.invader_speed * torch.stack([heading.cos(), heading.sin()], dim=-1)
+        active = torch.arange(m, device=self.device) < count.unsqueeze(-1)
+        for name, value in (
+            ("_start", start),
+            ("_velocity", velocity),
+            ("_amplitude", self.invader_amplitude * active.float()),
+            ("_fan_on", torch.zeros(n, dtype=torch.bool, device=self.device)),
+        ):
+            new = getattr(self, name).clone()
+            new[idx] = value
+            setattr(self, name, new)
+        return torch.zeros(n, *self.grid_shape, device=self.device)
+
+    def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+        centres, amplitudes = self.invaders(time_offset=0.5 * self.dt)  # mid-step positions
+        heat = gaussian_bumps(self._x, self._y, centres, amplitudes, self.invader_width)
+        cooling = -u.mean(-1)
+        fan_on = cooling > self.fan_threshold * -self.ACTION_LOW
+        field = self.solver(self._field, heat + source, fan_on.to(torch.float32))
+        discomfort = (field.abs() > self.comfort_threshold).to(torch.float32).mean(dim=(-2, -1))
+        cost = self.energy_cost * u.abs().mean(-1) + self.fan_cost * fan_on.to(torch.float32)
+        self._fan_on = fan_on
+        return field, -cost - discomfort

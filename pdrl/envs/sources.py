@@ -1,0 +1,33 @@
+"""Random smooth source fields: sums of Gaussian bumps, and straight paths reflected at walls."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+def gaussian_bumps(
+    x: Tensor, y: Tensor, centres: Tensor, amplitudes: Tensor, widths: Tensor
+) -> Tensor:
+    """Sum of isotropic Gaussian bumps ``sum_m a_m exp(-|z - c_m|^2 / (2 w_m^2))`` on a grid.
+
+    Args:
+        x: ``(W,)`` cell-centre x coordinates; y: ``(H,)`` cell-centre y coordinates.
+        centres: ``(n, m, 2)`` bump centres ``(x, y)``; amplitudes: ``(n, m)``;
+            widths: ``(n, m)`` or broadcastable (standard deviation, same units as ``x``).
+
+    Returns:
+        ``(n, H, W)`` field, computed separably (``exp`` on ``H + W`` points per bump).
+    """
+    widths = torch.as_tensor(widths, dtype=x.dtype, device=x.device).expand_as(amplitudes)
+    inv = 1.0 / (2.0 * widths.square()).unsqueeze(-1)
+    gx = torch.exp(-(x - centres[..., 0:1]).square() * inv)  # (n, m, W)
+    gy = torch.exp(-(y - centres[..., 1:2]).square() * inv)  # (n, m, H)
+    return torch.einsum("nmh,nmw->nhw", gy * amplitudes.unsqueeze(-1), gx)
+
+
+def reflect_unit(s: Tensor) -> Tensor:
+    """Fold a straight path into ``[0, 1]`` with mirror reflections at 0 and 1 (a triangle
+    wave, identity on ``[0, 1]``): the position of a point moving at constant velocity between
+    two reflecting walls."""
+    return 1.0 - (1.0 - torch.remainder(s, 2.0)).abs()

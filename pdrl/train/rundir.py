@@ -1,0 +1,134 @@
+"""The run folder (contract): ``config.yaml``, ``metrics.csv``, ``status.json``, checkpoints.
+
+Every file a reader may look at while the run is alive is written so that a kill at any
+instant leaves either the old or the new content, never a torn file: ``status.json``,
+``config.yaml``, checkpoints and replay chunks go through a temp file in the same folder,
+``fsync`` and ``os.replace``; ``metrics.csv`` is appended one complete line at a time and
+flushed, and on resume it is rewritten (atomically) to the checkpointed episode.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+
+METRICS_HEADER = (
+    "episode",
+    "env_steps",
+    "mean_reward",
+    "eval_mean_reward",
+    "critic_loss",
+    "actor_loss",
+    "noise_sigma",
+    "wall_time_s",
+)
+STATES = ("running", "completed", "failed")
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through ``<path>.tmp`` + fsync + ``os.replace``."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_torch_save(obj: Any, path: Path) -> None:
+    """``torch.save`` to ``path`` atomically (temp file + fsync + rename)."""
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _format(value: float | int | None) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))  # shortest round-trip repr: bit-exact when read back
+
+
+class RunFolder:
+    """Paths and writers of one run folder ``root`` (created if missing)."""
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+        self.config = self.root / "config.yaml"
+        self.metrics = self.root / "metrics.csv"
+        self.status = self.root / "status.json"
+        self.checkpoint = self.root / "checkpoint.pt"
+        self.checkpoint_prev = self.root / "checkpoint.prev.pt"
+        self.actor = self.root / "actor.pt"
+        self.replay = self.root / "replay"
+
+    def check_writable(self) -> None:
+        """Create the folder and prove a file can be written there; else ``OSError`` naming it."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(self.root / ".write_test", b"ok")
+            (self.root / ".write_test").unlink()
+        except OSError as err:
+            raise OSError(
+                f"run folder {self.root} is not writable ({err.strerror or err}); "
+                "choose another with hydra.run.dir=... or free the disk"
+            ) from err
+
+    # ------------------------------------------------------------------ status
+    def write_status(self, state: str, episode: int, total: int, message: str = "") -> None:
+        if state not in STATES:
+            raise ValueError(f"status state={state!r} is not one of {STATES}")
+        doc = {"state": state, "episode": episode, "total_episodes": total, "message": message}
+        atomic_write_bytes(self.status, (json.dumps(doc, indent=1) + "\n").encode())
+
+    def read_status(self) -> dict[str, Any] | None:
+        try:
+            return json.loads(self.status.read_text())
+        except (OSError, ValueError):
+            return None
+
+    # ------------------------------------------------------------------ metrics
+    def truncate_metrics(self, episodes: int) -> None:
+        """Keep the header and the rows of episodes ``1..episodes`` (atomically rewritten)."""
+        rows: list[list[str]] = []
+        if self.metrics.exists():
+            with open(self.metrics, newline="") as f:
+                for row in csv.reader(f):
+                    complete = row and len(row) == len(METRICS_HEADER) and row[0].isdigit()
+                    if complete and int(row[0]) <= episodes:
+                        rows.append(row)
+        kept = {int(r[0]): r for r in rows}  # last write of an episode wins
+        missing = [e for e in range(1, episodes + 1) if e not in kept]
+        if missing:
+            raise RuntimeError(
+                f"{self.metrics} lacks rows for checkpointed episodes {missing[:5]}...; "
+                "the run folder is inconsistent, start a new one"
+            )
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(METRICS_HEADER)
+        writer.writerows(kept[e] for e in range(1, episodes + 1))
+        atomic_write_bytes(self.metrics, out.getvalue().encode())
+
+    def append_metrics(self, row: Mapping[str, float | int | None]) -> None:
+        """Append one episode's row (header first if the file is new); flushed + fsynced."""
+        unknown = set(row) - set(METRICS_HEADER)
+        if unknown:
+            raise ValueError(f"unknown metrics columns {sorted(unknown)}")
+        new = not self.metrics.exists() or self.metrics.stat().st_size == 0
+        line = ",".join(_format(row.get(k)) for k in METRICS_HEADER) + "\n"
+        with open(self.metrics, "a") as f:
+            if new:
+                f.write(",".join(METRICS_HEADER) + "\n")
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())

@@ -1,0 +1,321 @@
+"""The training loop of Algorithm 1 (DDPG, with or without action descriptors), resumable.
+
+One iteration = one episode of ``horizon`` steps in each of ``num_envs`` envs (one
+``Collector`` batch), then ``round(updates_per_step * frames)`` gradient updates, an optional
+deterministic evaluation, one ``metrics.csv`` row, and a checkpoint every
+``checkpoint_every`` episodes.
+
+Reproducibility and resume. Training episode ``n`` re-seeds the env with
+``episode_seed(seed, n)`` before its reset, so its initial condition and disturbance depend on
+``(seed, n)`` only; every other random draw (network init, exploration noise, warm-up random
+actions, replay sampling) comes from torch's global RNG, seeded with ``seed`` at start and
+saved in each checkpoint. A checkpoint holds the networks, target networks, both Adam
+states, the noise schedule, the RNG state, the counters and the number of replay chunks; the
+replay itself is journaled per episode (:class:`~pdrl.train.checkpoint.ReplayJournal`). A
+restarted run therefore continues bit for bit as if never stopped (CPU), whatever the
+checkpoint interval: episodes after the last checkpoint are simply recomputed, and
+``metrics.csv`` is first cut back to the checkpointed episode (no duplicates, no gaps).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from torchrl.collectors import Collector
+from tqdm.auto import tqdm
+
+from pdrl.agents import noise_sigma
+from pdrl.agents.factory import DESCRIPTOR_KEY
+from pdrl.agents.io import actor_payload
+from pdrl.config import ConfigError, RunSpec
+from pdrl.train.checkpoint import FORMAT, ReplayJournal, load_checkpoint, save_checkpoint
+from pdrl.train.components import REPLAY_KEYS, Components, DDPGUpdater, build_components
+from pdrl.train.evaluate import evaluate
+from pdrl.train.guards import Divergence, StopFlag, check_batch
+from pdrl.train.loggers import make_logger
+from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
+
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
+RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads")
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """Env seed of training episode ``episode`` (1-based) of a run with seed ``seed``."""
+    state = np.random.SeedSequence([seed, episode]).generate_state(2, dtype=np.uint32)
+    return int(state[0]) << 30 ^ int(state[1])
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """How a call to :meth:`Trainer.run` ended (``state``: completed | failed | interrupted)."""
+
+    run_dir: Path
+    state: str
+    episodes: int
+    total_episodes: int
+    message: str
+    exit_code: int
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _free(key: str) -> bool:
+    return any(key == f or key.startswith(f + ".") for f in RESUME_FREE_KEYS)
+
+
+class Trainer:
+    """Train ``spec`` into ``run_dir`` (resuming if it holds a checkpoint of the same config).
+
+    ``config`` is the resolved config as a plain dict: it is written to ``config.yaml`` and
+    attached to the wandb run. :meth:`run` never raises for a divergence (it returns a
+    ``failed`` result and marks the folder); other exceptions mark the folder failed and
+    propagate.
+    """
+
+    def __init__(self, spec: RunSpec, run_dir: str | Path, config: dict[str, Any]) -> None:
+        self.spec = spec
+        self.folder = RunFolder(run_dir)
+        self.config = config
+        self.parts: Components | None = None
+
+    # ---------------------------------------------------------------- preflight
+    def _check_resume_config(self) -> None:
+        try:
+            saved = yaml.safe_load(self.folder.config.read_text()) or {}
+        except (OSError, yaml.YAMLError):
+            return
+        old, new = _flatten(saved), _flatten(self.config)
+        diff = sorted(k for k in set(old) | set(new) if not _free(k) and old.get(k) != new.get(k))
+        if diff:
+            shown = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:6])
+            raise ConfigError(
+                f"run folder {self.folder.root} holds a run with a different config ({shown}); "
+                "resuming would mix two experiments. Use another run dir (hydra.run.dir=...) "
+                "or delete that folder"
+            )
+
+    # ---------------------------------------------------------------- state
+    def _checkpoint_state(self, episode: int, steps: int, wall: float, upd: DDPGUpdater) -> dict:
+        p = self.parts
+        return {
+            "format": FORMAT,
+            "episode": episode,
+            "env_steps": steps,
+            "updates": upd.updates,
+            "wall_time_s": wall,
+            "loss": p.loss.state_dict(),
+            "actor_optim": p.actor_optim.state_dict(),
+            "critic_optim": p.critic_optim.state_dict(),
+            "exploration": p.exploration.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+            "replay_chunks": episode,
+        }
+
+    def _restore(self, state: dict, upd: DDPGUpdater, journal: ReplayJournal) -> None:
+        p = self.parts
+        p.loss.load_state_dict(state["loss"])
+        p.actor_optim.load_state_dict(state["actor_optim"])
+        p.critic_optim.load_state_dict(state["critic_optim"])
+        p.exploration.load_state_dict(state["exploration"])
+        for chunk in journal.read(state["replay_chunks"]):
+            p.replay.extend(chunk.to(self.spec.device))
+        upd.updates = state["updates"]
+        torch.set_rng_state(state["torch_rng"])
+        if state.get("cuda_rng") and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(state["cuda_rng"])
+
+    def _collector(self, start: int) -> Collector:
+        spec, p = self.spec, self.parts
+        frames = p.frames_per_episode
+        warm_left = max(0, spec.algo.warmup_episodes - start) * frames
+        return Collector(
+            p.env,
+            p.policy,
+            frames_per_batch=frames,
+            total_frames=(spec.train.episodes - start) * frames,
+            init_random_frames=warm_left or None,
+            reset_at_each_iter=True,  # after the per-episode re-seed (see module docstring)
+            device=spec.device,
+            auto_register_policy_transforms=False,  # InitTracker is added by build_env for OU
+        )
+
+    # ---------------------------------------------------------------- main loop
+    def run(self) -> TrainResult:
+        spec, folder = self.spec, self.folder
+        total = spec.train.episodes
+        folder.check_writable()
+        if folder.config.exists():
+            self._check_resume_config()
+        status = folder.read_status()
+        if status and status.get("state") == "completed" and status.get("episode") == total:
+            msg = f"run {folder.root} is already complete ({total}/{total} episodes)"
+            print(msg)
+            return TrainResult(folder.root, "completed", total, total, msg, 0)
+        atomic_write_bytes(folder.config, yaml.safe_dump(self.config, sort_keys=False).encode())
+
+        torch.manual_seed(spec.seed)
+        self.parts = p = build_components(spec)
+        upd = DDPGUpdater(p)
+        journal = ReplayJournal(folder)
+        state, path = load_checkpoint(folder)
+        start = state["episode"] if state else 0
+        collector = self._collector(start) if start < total else None
+        if state:
+            self._restore(state, upd, journal)
+            folder.truncate_metrics(start)
+            steps, wall0 = state["env_steps"], state["wall_time_s"]
+            note = f"resumed from {path.name} at episode {start}"
+        else:
+            journal.prune(0)
+            folder.metrics.unlink(missing_ok=True)
+            steps, wall0 = 0, 0.0
+            note = "started"
+        exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{spec.seed}"
+        logger = make_logger(spec.logger, folder.root, exp_name, self.config)
+        folder.write_status("running", start, total, note)
+        self._done = start
+        if start:
+            print(f"{folder.root}: {note}")
+        try:
+            result = self._loop(collector, upd, journal, logger, start, steps, wall0)
+        except Divergence as err:
+            folder.write_status("failed", self._done, total, str(err))
+            print(f"run failed: {err}\nrun folder: {folder.root}")
+            result = TrainResult(folder.root, "failed", self._done, total, str(err), EXIT_FAILED)
+        except KeyboardInterrupt:
+            folder.write_status("running", self._done, total, "interrupted; rerun to resume")
+            raise
+        except Exception as err:
+            msg = f"crashed: {type(err).__name__}: {err}"
+            folder.write_status("failed", self._done, total, msg)
+            raise
+        finally:
+            logger.close()
+            if collector is not None:
+                collector.shutdown()
+        return result
+
+    def _loop(
+        self,
+        collector: Collector | None,
+        upd: DDPGUpdater,
+        journal: ReplayJournal,
+        logger,
+        start: int,
+        steps: int,
+        wall0: float,
+    ) -> TrainResult:
+        spec, folder, p = self.spec, self.folder, self.parts
+        total, frames = spec.train.episodes, p.frames_per_episode
+        n_updates = max(1, round(spec.algo.updates_per_step * frames))
+        session = time.perf_counter()
+        bar = tqdm(
+            total=total,
+            initial=start,
+            desc=folder.root.name,
+            unit="ep",
+            disable=not spec.train.progress,
+            dynamic_ncols=True,
+        )
+        iterator = iter(collector) if collector is not None else iter(())
+        with StopFlag() as stop, bar:
+            for n in range(start + 1, total + 1):
+                t0 = time.perf_counter()
+                p.action_check.start_episode(n)
+                p.env.set_seed(episode_seed(spec.seed, n))
+                try:
+                    batch = next(iterator)
+                except FloatingPointError as err:
+                    if isinstance(err, Divergence):
+                        raise
+                    raise Divergence(f"at episode {n}, step {p.action_check.step}: {err}") from err
+                check_batch(batch, n)
+                t_collect = time.perf_counter() - t0
+                flat = batch.reshape(-1).select(*REPLAY_KEYS)
+                if upd.descriptors is None and p.uses_descriptors:
+                    desc = batch.get(DESCRIPTOR_KEY)
+                    upd.descriptors = desc.reshape(-1, *desc.shape[-2:])[0].clone()
+                journal.write(n, flat.cpu())
+                p.replay.extend(flat)
+                steps += flat.numel()
+                learn = n > spec.algo.warmup_episodes
+                sigma = noise_sigma(p.exploration) if learn else None
+                critic_loss = actor_loss = None
+                t1 = time.perf_counter()
+                if learn:
+                    p.exploration.step(frames)
+                    critic_loss, actor_loss = upd.update(n_updates, n)
+                t_update = time.perf_counter() - t1
+                eval_reward = None
+                if spec.train.eval_every and (n % spec.train.eval_every == 0 or n == total):
+                    eval_reward = evaluate(p.eval_env, p.actor, spec.train.eval_seed)
+                mean_reward = float(batch.get(("next", "reward")).mean())
+                wall = wall0 + time.perf_counter() - session
+                folder.append_metrics(
+                    {
+                        "episode": n,
+                        "env_steps": steps,
+                        "mean_reward": mean_reward,
+                        "eval_mean_reward": eval_reward,
+                        "critic_loss": critic_loss,
+                        "actor_loss": actor_loss,
+                        "noise_sigma": sigma,
+                        "wall_time_s": wall,
+                    }
+                )
+                self._done = n
+                scalars = {
+                    "mean_reward": mean_reward,
+                    "env_steps_per_s": frames / max(t_collect, 1e-9),
+                    "updates_per_s": (n_updates / max(t_update, 1e-9)) if learn else 0.0,
+                }
+                for name, value in (
+                    ("eval_mean_reward", eval_reward),
+                    ("critic_loss", critic_loss),
+                    ("actor_loss", actor_loss),
+                    ("noise_sigma", sigma),
+                ):
+                    if value is not None:
+                        scalars[name] = value
+                logger.log(scalars, step=n)
+                bar.set_postfix(mean_reward=f"{mean_reward:.4g}", refresh=False)
+                bar.update(1)
+                if n % spec.train.checkpoint_every == 0 or n == total or stop.requested:
+                    save_checkpoint(folder, self._checkpoint_state(n, steps, wall, upd))
+                if stop.requested and n < total:
+                    msg = f"stopped by {stop.name} after episode {n}; rerun the command to resume"
+                    folder.write_status("running", n, total, msg)
+                    print(f"{msg}\nrun folder: {folder.root}")
+                    return TrainResult(folder.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
+                folder.write_status("running", n, total, "")
+        return self._finish(total)
+
+    def _finish(self, total: int) -> TrainResult:
+        spec, folder, p = self.spec, self.folder, self.parts
+        field_shape = tuple(p.env.observation_spec["observation"].shape[-2:])
+        descriptor_dim = p.env.observation_spec[DESCRIPTOR_KEY].shape[-1]
+        payload = actor_payload(
+            p.actor, spec.algo.name, field_shape, p.env.action_spec, spec.model, descriptor_dim
+        )
+        atomic_torch_save(payload, folder.actor)
+        ReplayJournal(folder).remove()
+        msg = f"completed {total} episodes"
+        folder.write_status("completed", total, total, msg)
+        return TrainResult(folder.root, "completed", total, total, msg, 0)

@@ -1,0 +1,93 @@
+"""Bad input fails early with an error naming the argument, the value and what is allowed."""
+
+import pytest
+import torch
+
+from pdrl.pde import ConvectionDiffusionSolver, FaceVelocity, Grid, circulation_velocity
+
+GRID = Grid(8, 6)
+
+
+def make(**overrides: object) -> ConvectionDiffusionSolver:
+    kwargs: dict = {"grid": GRID, "diffusivity": 0.01, "dt": 0.1, "bc": "neumann"}
+    kwargs.update(overrides)
+    return ConvectionDiffusionSolver(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "pattern"),
+    [
+        ({"dt": 0.0}, r"dt must be a finite number > 0, got 0\.0"),
+        ({"dt": -0.1}, r"dt must be a finite number > 0, got -0\.1"),
+        ({"dt": float("nan")}, r"dt must be a finite number > 0, got nan"),
+        ({"diffusivity": 0}, r"diffusivity must be a finite number > 0, got 0"),
+        ({"diffusivity": -1.0}, r"diffusivity must be a finite number > 0, got -1\.0"),
+        ({"bc": "periodic"}, r"bc must be one of \('dirichlet', 'neumann'\), got 'periodic'"),
+        ({"method": "rk4"}, r"method must be one of \('exponential', 'euler'\), got 'rk4'"),
+        ({"dtype": torch.float16}, r"dtype must be one of .*float32.*float64.*float16"),
+        ({"cfl_safety": 1.5}, r"cfl_safety must be in \(0, 1\], got 1\.5"),
+        ({"velocity": circulation_velocity(Grid(8, 7), 0.5)}, r"velocity .*\(7, 8\).*\(6, 8\)"),
+    ],
+)
+def test_bad_constructor_arguments(overrides: dict, pattern: str) -> None:
+    with pytest.raises(ValueError, match=pattern):
+        make(**overrides)
+
+
+def test_bad_grid_and_velocity() -> None:
+    with pytest.raises(ValueError, match=r"nx must be an int >= 1, got 0"):
+        Grid(0, 5)
+    with pytest.raises(ValueError, match=r"lx must be a finite number > 0, got -1"):
+        Grid(4, 4, lx=-1)
+    with pytest.raises(ValueError, match=r"peak_speed must be a finite number > 0, got 0"):
+        circulation_velocity(GRID, 0)
+    with pytest.raises(ValueError, match=r"u \(\.\.\., H, W\+1\) and v \(\.\.\., H\+1, W\)"):
+        FaceVelocity(torch.zeros(6, 8), torch.zeros(7, 8))
+    u = torch.zeros(6, 9)
+    u[2, 0] = 0.3
+    with pytest.raises(ValueError, match=r"impermeable.*0\.3"):
+        FaceVelocity(u, torch.zeros(7, 8))
+    with pytest.raises(TypeError, match=r"grid must be a pdrl.pde.Grid"):
+        make(grid=(8, 6))
+
+
+def test_bad_forward_arguments() -> None:
+    solver = make(velocity=circulation_velocity(GRID, 0.5))
+    T = torch.zeros(3, 6, 8)
+    with pytest.raises(
+        ValueError, match=r"T must have shape \(\.\.\., H, W\) = \(\.\.\., 6, 8\), got \(3, 8, 6\)"
+    ):
+        solver(torch.zeros(3, 8, 6))
+    with pytest.raises(
+        ValueError, match=r"source must be broadcastable to T's shape \(3, 6, 8\), got \(2, 6, 8\)"
+    ):
+        solver(T, torch.zeros(2, 6, 8))
+    with pytest.raises(
+        TypeError, match=r"T must be torch.float32 on cpu like the solver, got torch.float64"
+    ):
+        solver(T.double())
+    with pytest.raises(
+        ValueError,
+        match=r"velocity_scale must be broadcastable to T's batch shape \(3,\), got \(2,\)",
+    ):
+        solver(T, None, torch.ones(2))
+    with pytest.raises(ValueError, match=r"velocity_scale must lie in \[0, 1\].*\[0, 2\]"):
+        solver(T, None, torch.tensor([0.0, 1.0, 2.0]))
+    with pytest.raises(
+        ValueError, match=r"velocity_scale was given but the solver has no velocity"
+    ):
+        make()(T, None, torch.ones(3))
+
+
+def test_non_finite_fields_name_the_argument() -> None:
+    solver = make(velocity=circulation_velocity(GRID, 0.5))
+    T = torch.zeros(2, 6, 8)
+    bad = T.clone()
+    bad[1, 2, 3] = float("nan")
+    with pytest.raises(FloatingPointError, match=r"^T contains 1 non-finite .*\(1, 2, 3\)"):
+        solver(bad)
+    with pytest.raises(FloatingPointError, match=r"^source contains 1 non-finite"):
+        solver(T, bad, torch.ones(2))
+    huge = torch.full((6, 8), 3.3e38)
+    with pytest.raises(FloatingPointError, match=r"^T_next .*from finite T and source"):
+        solver(huge, huge)

@@ -1,0 +1,105 @@
+"""``python -m pdrl.run`` end to end: real SIGKILL / SIGTERM and restart, exit codes."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from train_helpers import TINY, actor_weights, curve, read_metrics, train
+
+ROOT = Path(__file__).resolve().parents[2]
+EPISODES = 40
+ENV = os.environ | {"WANDB_MODE": "disabled", "HYDRA_FULL_ERROR": "1", "PYTHONPATH": str(ROOT)}
+
+
+def _cmd(run_dir: Path, *extra: str) -> list[str]:
+    args = [*TINY, f"train.episodes={EPISODES}", f"hydra.run.dir={run_dir}", *extra]
+    return [sys.executable, "-m", "pdrl.run", *args]
+
+
+def _run(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        _cmd(run_dir, *extra), cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300
+    )
+
+
+def _start_and_signal(run_dir: Path, sig: int, after_episode: int) -> subprocess.Popen:
+    """Start a run and send ``sig`` once its status reports ``after_episode`` episodes."""
+    proc = subprocess.Popen(
+        _cmd(run_dir),
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    status = run_dir / "status.json"
+    deadline = time.monotonic() + 200
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            if json.loads(status.read_text())["episode"] >= after_episode:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    proc.wait(timeout=120)
+    return proc
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("cli_reference")
+    assert train(run_dir, f"train.episodes={EPISODES}").state == "completed"
+    return run_dir
+
+
+@pytest.mark.slow
+def test_sigkill_at_a_random_point_then_restart_matches_uninterrupted(reference, tmp_path):
+    rng = random.Random(os.getpid())
+    after = rng.randint(2, EPISODES - 5)
+    proc = _start_and_signal(tmp_path, signal.SIGKILL, after)
+    assert proc.returncode == -signal.SIGKILL, proc.stdout.read()
+    killed_at = len(read_metrics(tmp_path))
+    assert killed_at < EPISODES
+    done = _run(tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "resumed from checkpoint" in done.stdout
+    assert [int(r["episode"]) for r in read_metrics(tmp_path)] == list(range(1, EPISODES + 1))
+    assert curve(tmp_path) == curve(reference), f"killed after episode {killed_at}"
+    ref = actor_weights(reference)
+    assert all((v == ref[k]).all() for k, v in actor_weights(tmp_path).items())
+
+
+@pytest.mark.slow
+def test_sigterm_writes_a_final_checkpoint_and_exits_143(reference, tmp_path):
+    proc = _start_and_signal(tmp_path, signal.SIGTERM, 3)
+    out = proc.stdout.read()
+    assert proc.returncode == 143, out
+    status = json.loads((tmp_path / "status.json").read_text())
+    assert status["state"] == "running"
+    assert "stopped by SIGTERM after episode" in status["message"]
+    import torch
+
+    ckpt = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert ckpt["episode"] == status["episode"] == len(read_metrics(tmp_path))
+    done = _run(tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert curve(tmp_path) == curve(reference)
+    again = _run(tmp_path)
+    assert again.returncode == 0 and "already complete" in again.stdout
+    assert "plot:" in again.stdout
+
+
+def test_bad_config_exits_2_with_the_message_and_no_run_folder_files(tmp_path):
+    proc = _run(tmp_path, "algo.actor_lr=-1")
+    assert proc.returncode == 2
+    assert "algo.actor_lr=-1.0 is invalid: must be a finite number > 0" in proc.stderr
+    assert not (tmp_path / "metrics.csv").exists()

@@ -1,0 +1,114 @@
+"""Config composition and validation: every env x algo builds; bad input fails fast and clearly."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from hydra.errors import HydraException
+from train_helpers import TINY, compose_config
+
+from pdrl.config import ConfigError, validate_config
+from pdrl.envs import ENV_NAMES
+from pdrl.train.components import build_components
+
+ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
+PAPER_K = {"pde_model": 36, "heat_invader": 25}
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("env", ENV_NAMES)
+def test_every_env_algo_composition_builds(env, algo):
+    config = compose_config(f"env={env}", f"algo={algo}", f"action_dim={PAPER_K[env]}")
+    assert config["logger"]["group"] == f"{env}-k{PAPER_K[env]}-{algo}"
+    spec = validate_config(config)
+    assert (spec.env_name, spec.algo.name, spec.action_dim) == (env, algo, PAPER_K[env])
+    torch.manual_seed(0)
+    parts = build_components(spec)
+    with torch.no_grad():
+        td = parts.policy(parts.env.reset())
+    assert td["action"].shape == (1, PAPER_K[env])
+    assert parts.env.action_spec.is_in(td["action"])
+
+
+def test_defaults_are_the_ddpg_papers():
+    algo = validate_config(compose_config(*TINY)).algo
+    assert (algo.actor_lr, algo.critic_lr, algo.gamma, algo.tau, algo.batch_size) == (
+        1e-4,
+        1e-3,
+        0.99,
+        1e-3,
+        16,  # TINY shrinks the batch; the config default is 64
+    )
+    assert validate_config(compose_config()).algo.batch_size == 64
+
+
+# (overrides, regex the message must match): each names the key, the value and what is allowed
+BAD = [
+    (["algo.name=td3"], r"algo.name='td3' is invalid: allowed values are \['ddpg'"),
+    (["env.name=wave"], r"env.name='wave' is invalid: allowed values are \['pde_model'"),
+    (["action_dim=37"], r"action_dim=37.*square action_dim"),
+    (["env=heat_invader", "action_dim=53"], r"unsupported action_dim=53 on a 50x50 grid"),
+    (["action_dim=0"], r"action_dim=0 is invalid: must be an integer >= 1"),
+    (["action_dim=-4"], r"action_dim=-4 is invalid: must be an integer >= 1"),
+    (["action_dim=abc"], r"action_dim='abc' is invalid: expected an integer"),
+    (["action_dim=6.5"], r"action_dim=6.5 is invalid: expected an integer"),
+    (["seed=-1"], r"seed=-1 is invalid: must be an integer >= 0"),
+    (["algo.actor_lr=-1e-4"], r"algo.actor_lr=-0.0001 is invalid: must be a finite number > 0"),
+    (["algo.critic_lr=0"], r"algo.critic_lr=0.0 is invalid: must be a finite number > 0"),
+    (["algo.actor_lr=nan"], r"algo.actor_lr=nan is invalid: must be a finite number"),
+    (["algo.critic_lr=fast"], r"algo.critic_lr='fast' is invalid: expected a number"),
+    (["algo.batch_size=-64"], r"algo.batch_size=-64 is invalid: must be an integer >= 1"),
+    (["algo.batch_size=0"], r"algo.batch_size=0 is invalid: must be an integer >= 1"),
+    (["algo.buffer_size=10"], r"algo.buffer_size=10 is invalid: must be an integer >= 16"),
+    (["algo.gamma=1.0"], r"algo.gamma=1.0 is invalid: must be a finite number >= 0.0 and < 1.0"),
+    (["algo.gamma=-0.1"], r"algo.gamma=-0.1 is invalid"),
+    (["algo.tau=0"], r"algo.tau=0.0 is invalid: must be a finite number > 0.0 and <= 1.0"),
+    (["algo.tau=1.5"], r"algo.tau=1.5 is invalid"),
+    (["algo.updates_per_step=0"], r"algo.updates_per_step=0.0 is invalid: must be a finite"),
+    (["algo.warmup_episodes=-1"], r"algo.warmup_episodes=-1 is invalid: must be an integer >= 0"),
+    (["algo.warmup_episodes=5"], r"algo.warmup_episodes=5 is invalid: must be < train.episodes=5"),
+    (["algo.noise.kind=uniform"], r"algo.noise.kind='uniform' is invalid: allowed values"),
+    (["algo.noise.sigma_end=0.9"], r"algo.noise.sigma_end=0.9 is invalid: .*<= 0.5"),
+    (["algo.noise.anneal_episodes=0"], r"algo.noise.anneal_episodes=0 is invalid"),
+    (["train.episodes=0"], r"train.episodes=0 is invalid: must be an integer >= 1"),
+    (["train.episodes=true"], r"train.episodes=True is invalid: expected an integer"),
+    (["train.num_envs=0"], r"train.num_envs=0 is invalid"),
+    (["train.eval_every=-1"], r"train.eval_every=-1 is invalid"),
+    (["train.eval_episodes=0"], r"train.eval_episodes=0 is invalid"),
+    (["train.checkpoint_every=0"], r"train.checkpoint_every=0 is invalid"),
+    (["train.progress=maybe"], r"train.progress='maybe' is invalid: expected true or false"),
+    (["device=tpu"], r"device='tpu' is invalid: allowed values are cpu, cuda"),
+    (["num_threads=0"], r"num_threads=0 is invalid: must be an integer >= 1"),
+    (["model.encoder=conv"], r"model.encoder='conv' is invalid: allowed values"),
+    (["model.hidden=0"], r"model.hidden=0 is invalid"),
+    (["model.head_hidden=-8"], r"model.head_hidden=-8 is invalid"),
+    (["algo=ddpg_sep", "algo.sep_hidden=0"], r"algo.sep_hidden=0 is invalid"),
+    (["algo=ddpg_ad", "algo.descriptor_features=sine"], r"algo.descriptor_features='sine'"),
+    (["logger=wandb", "logger.mode=live"], r"logger.mode='live' is invalid: allowed values"),
+    (["+train.episode=5"], r"unknown config key\(s\) \['train.episode'\]"),
+    (["+foo=1"], r"unknown config key\(s\) \['foo'\]"),
+    (["env.dt=-0.05"], r"env=pde_model with action_dim=4: dt must be > 0, got -0.05"),
+    (["env.diffusivity=nan"], r"diffusivity must be finite"),
+    (["env.horizon=0"], r"horizon must be an int >= 1, got 0"),
+    (["+env.wind=1.0"], r"unknown constant\(s\) \['wind'\] for env 'pde_model'"),
+]
+
+
+@pytest.mark.parametrize(("overrides", "message"), BAD, ids=[" ".join(o) for o, _ in BAD])
+def test_bad_input_is_rejected_with_a_message_naming_key_value_and_allowed(overrides, message):
+    config = compose_config(*TINY, *overrides)
+    with pytest.raises(ConfigError, match=message):
+        validate_config(config)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a GPU")
+def test_cuda_without_gpu_is_rejected():
+    with pytest.raises(ConfigError, match=r"device='cuda' is invalid: no CUDA GPU is available"):
+        validate_config(compose_config(*TINY, "device=cuda"))
+
+
+@pytest.mark.parametrize(("group", "name"), [("algo", "td3"), ("env", "wave"), ("logger", "tb")])
+def test_unknown_group_option_names_the_available_ones(group, name):
+    with pytest.raises(HydraException, match=rf"Could not find '{group}/{name}'") as err:
+        compose_config(f"{group}={name}")
+    assert "Available options" in str(err.value)

@@ -1,0 +1,65 @@
+"""The DDPG machinery learns: the critic fits a fixed batch, and each algorithm, trained
+briefly on a small PDE Model, beats its untrained self and the zero action."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict.nn import TensorDictModule
+from train_helpers import compose_config
+
+from pdrl.agents.io import load_actor
+from pdrl.config import validate_config
+from pdrl.train import Trainer
+from pdrl.train.components import REPLAY_KEYS, build_components
+from pdrl.train.evaluate import evaluate
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
+def test_critic_loss_falls_on_a_fixed_replay_batch(algo):
+    spec = validate_config(compose_config(f"algo={algo}", "action_dim=16", "logger=none"))
+    torch.manual_seed(0)
+    parts = build_components(spec)
+    with torch.no_grad():
+        rollout = parts.env.rollout(spec.horizon, parts.policy, break_when_any_done=False)
+    parts.replay.extend(rollout.reshape(-1).select(*REPLAY_KEYS, "action_descriptors"))
+    batch = parts.replay.sample()
+    batch["next", "action_descriptors"] = batch["action_descriptors"]
+    losses = []
+    for _ in range(150):
+        loss = parts.loss(batch.clone())["loss_value"]
+        parts.critic_optim.zero_grad()
+        loss.backward()
+        parts.critic_optim.step()
+        losses.append(float(loss))
+    assert losses[-1] < 0.1 * losses[0]
+    assert all(b <= 1.5 * a for a, b in zip(losses[::10], losses[10::10], strict=False))
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
+def test_brief_training_beats_untrained_policy_and_zero_action(algo, tmp_path):
+    overrides = (
+        f"algo={algo}",
+        "action_dim=16",
+        "train.episodes=16",
+        "train.eval_every=0",
+        "train.eval_episodes=5",
+        "train.progress=false",
+        "logger=none",
+    )
+    config = compose_config(*overrides)
+    spec = validate_config(config)
+    torch.manual_seed(spec.seed)
+    untrained = build_components(spec)  # same seed: the trainer's initial networks
+    result = Trainer(spec, tmp_path, config).run()
+    assert result.state == "completed"
+    zero = TensorDictModule(
+        lambda obs: torch.zeros(obs.shape[0], spec.action_dim), ["observation"], ["action"]
+    )
+    env, seed = untrained.eval_env, spec.train.eval_seed
+    trained_r = evaluate(env, load_actor(tmp_path / "actor.pt"), seed)
+    untrained_r = evaluate(env, untrained.actor, seed)
+    zero_r = evaluate(env, zero, seed)
+    # rewards are negative costs: require a clear (>= 15 %) cost reduction over both
+    assert trained_r > 0.85 * zero_r, (trained_r, zero_r)
+    assert trained_r > 0.85 * untrained_r, (trained_r, untrained_r)

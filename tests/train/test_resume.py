@@ -1,0 +1,189 @@
+"""Determinism and pre-emption: the same seed gives the same curve and weights, and a run
+killed anywhere (including mid-checkpoint) and restarted finishes with every episode exactly
+once and, with a checkpoint every episode, the curve of the uninterrupted run."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from train_helpers import TINY, actor_weights, compose_config, curve, read_metrics, train
+
+import pdrl.train.checkpoint as ckpt_mod
+import pdrl.train.trainer as trainer_mod
+from pdrl.config import ConfigError, validate_config
+from pdrl.train import Trainer
+
+EPISODES = 6
+
+
+class Kill(BaseException):
+    """Stands in for SIGKILL: no handler of the trainer catches it."""
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("reference")
+    assert train(run_dir, f"train.episodes={EPISODES}").state == "completed"
+    return run_dir
+
+
+def _assert_same_run(run_dir, reference):
+    episodes = [int(r["episode"]) for r in read_metrics(run_dir)]
+    assert episodes == list(range(1, EPISODES + 1))  # every episode exactly once
+    assert curve(run_dir) == curve(reference)
+    ref = actor_weights(reference)
+    assert all(torch.equal(v, ref[k]) for k, v in actor_weights(run_dir).items())
+
+
+def test_same_seed_same_curve_and_weights_different_seed_differs(reference, tmp_path):
+    assert train(tmp_path / "a", f"train.episodes={EPISODES}").state == "completed"
+    _assert_same_run(tmp_path / "a", reference)
+    train(tmp_path / "b", f"train.episodes={EPISODES}", "seed=1")
+    assert curve(tmp_path / "b") != curve(reference)
+    other = actor_weights(tmp_path / "b")
+    assert not all(torch.equal(v, other[k]) for k, v in actor_weights(reference).items())
+
+
+def _kill_checkpoint_at(episode: int, *, before: bool):
+    original = trainer_mod.save_checkpoint
+
+    def save(folder, state):
+        if state["episode"] == episode and before:
+            raise Kill
+        original(folder, state)
+        if state["episode"] == episode:
+            raise Kill
+
+    return save
+
+
+def _kill_mid_write(episode: int):
+    original = ckpt_mod.atomic_torch_save
+
+    def write(obj, path):
+        if path.name.startswith("checkpoint") and obj["episode"] == episode:
+            tmp = path.with_name(path.name + ".tmp")
+            tmp.write_bytes(b"PK\x03\x04 torn checkpoint")  # half-written temp file
+            raise Kill
+        original(obj, path)
+
+    return write
+
+
+def _kill_between_renames(episode: int):
+    original = ckpt_mod.save_checkpoint
+
+    def save(folder, state):
+        if state["episode"] != episode:
+            return original(folder, state)
+        ckpt_mod.atomic_torch_save(state, folder.checkpoint.with_name("checkpoint.pt.new"))
+        folder.checkpoint.replace(folder.checkpoint_prev)  # killed before the second rename
+        raise Kill
+
+    return save
+
+
+def _kill_in_journal(episode: int):
+    original = ckpt_mod.ReplayJournal.write
+
+    def write(self, index, data):
+        if index == episode:
+            raise Kill
+        original(self, index, data)
+
+    return write
+
+
+# where -> (object, attribute, fake, checkpoint the restart must resume from)
+KILLS = {
+    "after-metrics-before-checkpoint": (
+        trainer_mod,
+        "save_checkpoint",
+        _kill_checkpoint_at(3, before=True),
+        "checkpoint.pt at 2",
+    ),
+    "right-after-checkpoint": (
+        trainer_mod,
+        "save_checkpoint",
+        _kill_checkpoint_at(4, before=False),
+        "checkpoint.pt at 4",
+    ),
+    "mid-checkpoint-write": (
+        ckpt_mod,
+        "atomic_torch_save",
+        _kill_mid_write(3),
+        "checkpoint.pt at 2",
+    ),
+    "between-checkpoint-renames": (
+        trainer_mod,
+        "save_checkpoint",
+        _kill_between_renames(2),
+        "checkpoint.prev.pt at 1",
+    ),
+    "during-replay-journal-write": (
+        ckpt_mod.ReplayJournal,
+        "write",
+        _kill_in_journal(5),
+        "checkpoint.pt at 4",
+    ),
+}
+
+
+@pytest.mark.parametrize("where", list(KILLS))
+def test_killed_run_resumes_to_the_uninterrupted_curve(
+    where, reference, tmp_path, monkeypatch, capsys
+):
+    owner, name, fake, resumed_from = KILLS[where]
+    with monkeypatch.context() as m:
+        m.setattr(owner, name, fake)
+        with pytest.raises(Kill):
+            train(tmp_path, f"train.episodes={EPISODES}")
+    assert read_metrics(tmp_path)  # something was written before the kill
+    capsys.readouterr()
+    assert train(tmp_path, f"train.episodes={EPISODES}").state == "completed"
+    assert f"resumed from {resumed_from.replace(' at ', ' at episode ')}" in capsys.readouterr().out
+    _assert_same_run(tmp_path, reference)
+    assert not (tmp_path / "replay").exists()  # a finished run drops its replay journal
+
+
+def test_corrupt_checkpoint_falls_back_to_the_previous_one(
+    reference, tmp_path, monkeypatch, capsys
+):
+    with monkeypatch.context() as m:
+        m.setattr(trainer_mod, "save_checkpoint", _kill_checkpoint_at(4, before=False))
+        with pytest.raises(Kill):
+            train(tmp_path, f"train.episodes={EPISODES}")
+    (tmp_path / "checkpoint.pt").write_bytes(b"\x00garbage" * 100)
+    capsys.readouterr()
+    with pytest.warns(UserWarning, match="checkpoint.pt is corrupt"):
+        result = train(tmp_path, f"train.episodes={EPISODES}")
+    assert result.state == "completed"
+    assert "resumed from checkpoint.prev.pt at episode 3" in capsys.readouterr().out
+    _assert_same_run(tmp_path, reference)
+
+
+def test_sparse_checkpoints_recompute_the_lost_episodes_exactly(tmp_path, monkeypatch):
+    ref = tmp_path / "ref"
+    train(ref, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
+    run = tmp_path / "run"
+    with monkeypatch.context() as m:
+        m.setattr(ckpt_mod.ReplayJournal, "write", _kill_in_journal(6))
+        with pytest.raises(Kill):
+            train(run, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
+    assert len(read_metrics(run)) == 5  # episodes 4-5 are after the last checkpoint (3)
+    train(run, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
+    _assert_same_run(run, ref)
+
+
+def test_completed_run_says_so_and_does_nothing(reference, capsys):
+    before = (reference / "metrics.csv").read_bytes()
+    result = train(reference, f"train.episodes={EPISODES}")
+    assert (result.state, result.exit_code) == ("completed", 0)
+    assert "already complete" in capsys.readouterr().out
+    assert (reference / "metrics.csv").read_bytes() == before
+
+
+def test_resuming_with_a_different_config_is_refused(reference):
+    config = compose_config(*TINY, f"train.episodes={EPISODES}", "algo.tau=0.01")
+    with pytest.raises(ConfigError, match=r"different config \(algo.tau: 0.001 -> 0.01\)"):
+        Trainer(validate_config(config), reference, config).run()
