@@ -1,18 +1,25 @@
 """Throughput of the Heat Invader integrator (pdrl.pde) against FiPy, measured in one run.
 
 Prints one table: env-steps/s of ``ConvectionDiffusionSolver`` (50 x 50, 1/Pe = 0.01, env dt 0.1,
-circulation fan at peak 0.5 switched on, moving Gaussian invader + random actuator source) for
-batch 1, 16, 256, 1024, both methods (and CUDA when available); FiPy's single-env step rate
-(the paper's solver, the same equation and dt); this machine's memory copy bandwidth; and the
-achieved bytes/s as a fraction of it.
+circulation fan at peak 0.5 switched on, moving Gaussian invader + random per-env actuator
+source) for batch 1, 16, 256, 1024 and both methods, each with 1 CPU thread and with all of
+torch's threads (and on CUDA when available); the ratio to FiPy's single-env step rate (the
+paper's solver, the same equation and dt, measured in the same run) for the faster thread
+count of each row; and the achieved rates against two rooflines measured in the same run:
 
-Byte-count model (compulsory traffic): one env step must at least read ``T`` and ``S`` and write
-``T_next``, i.e. ``3 * H * W * itemsize`` bytes per env (30 kB in float32 at 50 x 50).  The
-solver makes many more passes (GEMMs, stencil sweeps), so this fraction says how far the step is
-from the pure streaming roofline, not how well each kernel streams.
+- memory: one env step must at least read ``T`` and ``S`` and write ``T_next``, i.e.
+  ``3 * H * W * itemsize`` bytes (30 kB in float32 at 50 x 50), against the copy bandwidth of a
+  64 MiB tensor.  The solver makes many more passes, but its chunks stay in cache, so this
+  fraction is small: memory bandwidth is not what limits it.
+- compute (exponential method): the dense eigenbasis products, 3 transforms of
+  ``2 H W (H + W)`` flops each per env step (1.5 MFLOP), against a large square float32 GEMM.
 
-Usage: ``python benchmarks/bench_pde.py [--quick]``.  Timings take the best of several repeats
-(the machine may be shared); no thread settings are changed.
+The last line is the verdict against issue 2's target: >= 1000x FiPy at batch 256 (exponential
+method, CPU, the faster of the measured thread counts).
+
+Usage: ``python benchmarks/bench_pde.py [--quick] [--threads 1,2]``.  Timings take the best of
+many short repeats (the machine may be shared with other jobs; a multi-thread OpenMP kernel
+stalls whenever any of its cores is taken, which is why 1 thread is measured too).
 """
 
 import argparse
@@ -29,6 +36,8 @@ import heat_invader_fipy as hi  # noqa: E402  (the shared problem definition + F
 from pdrl.pde import ConvectionDiffusionSolver  # noqa: E402
 
 BATCHES = (1, 16, 256, 1024)
+METHODS = ("exponential", "euler")
+TARGET_BATCH, TARGET_RATIO = 256, 1000.0
 
 
 def best_time(
@@ -55,8 +64,23 @@ def copy_bandwidth(device: str, repeats: int, sync: Callable[[], None]) -> float
     return 2 * src.numel() * src.element_size() * 5 / seconds
 
 
-def solver_rate(method: str, batch: int, device: str, quick: bool) -> tuple[float, int, int]:
-    """(env-steps/s, substeps, bytes per env step) of one solver configuration."""
+def gemm_peak(device: str, repeats: int, sync: Callable[[], None]) -> float:
+    """Flop/s of a large square float32 matrix product."""
+    n = 1024 if device == "cpu" else 8192
+    a, b = torch.rand(n, n, device=device), torch.rand(n, n, device=device)
+    out = torch.empty(n, n, device=device)
+    seconds = best_time(lambda: torch.mm(a, b, out=out), 3, repeats, sync)
+    return 2 * n**3 * 3 / seconds
+
+
+def gemm_flops_per_step(method: str) -> int:
+    """Dense-product flops of one env step (3 eigenbasis transforms; 0 for Euler)."""
+    ny, nx = hi.grid().shape
+    return 3 * 2 * nx * ny * (nx + ny) if method == "exponential" else 0
+
+
+def solver_rate(method: str, batch: int, device: str, quick: bool) -> tuple[float, int]:
+    """(env-steps/s, substeps) of one solver configuration."""
     grid = hi.grid()
     solver = ConvectionDiffusionSolver(
         grid, hi.DIFFUSIVITY, hi.ENV_DT, "neumann", hi.fan(torch.float32), method=method
@@ -67,10 +91,9 @@ def solver_rate(method: str, batch: int, device: str, quick: bool) -> tuple[floa
     T = torch.zeros(batch, *grid.shape, device=device)
     fan_on = torch.ones(batch, device=device)
     sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
-    calls = max(2, (200 if quick else 2000) // batch)
-    seconds = best_time(lambda: solver(T, source, fan_on), calls, 2 if quick else 5, sync)
-    bytes_per_step = 3 * grid.nx * grid.ny * T.element_size()
-    return batch * calls / seconds, solver.substeps, bytes_per_step
+    calls = max(2, (100 if quick else 400) // batch)
+    seconds = best_time(lambda: solver(T, source, fan_on), calls, 3 if quick else 15, sync)
+    return batch * calls / seconds, solver.substeps
 
 
 def fipy_rate(quick: bool) -> float:
@@ -80,7 +103,7 @@ def fipy_rate(quick: bool) -> float:
     steps = 10 if quick else 40
     sim.step(sources[0], hi.ENV_DT)
     best = float("inf")
-    for _ in range(2 if quick else 3):
+    for _ in range(3 if quick else 5):
         start = time.perf_counter()
         for k in range(steps):
             sim.step(sources[k % 3], hi.ENV_DT)
@@ -88,31 +111,97 @@ def fipy_rate(quick: bool) -> float:
     return steps / best
 
 
+def measure(device: str, threads: list[int], quick: bool) -> list[dict]:
+    """One row per (method, batch): ``runs`` maps the thread count (CPU) or ``"gpu"`` to
+    ``(env-steps/s, copy bytes/s, GEMM flop/s)``."""
+    sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
+    repeats = 3 if quick else 10
+    rows: dict[tuple[str, int], dict] = {}
+    for n_threads in threads if device == "cpu" else [torch.get_num_threads()]:
+        torch.set_num_threads(n_threads)
+        bandwidth, peak = copy_bandwidth(device, repeats, sync), gemm_peak(device, repeats, sync)
+        for method in METHODS:
+            for batch in BATCHES:
+                rate, substeps = solver_rate(method, batch, device, quick)
+                row = rows.setdefault(
+                    (method, batch),
+                    {"device": device, "method": method, "batch": batch, "substeps": substeps},
+                )
+                row.setdefault("runs", {})[n_threads if device == "cpu" else "gpu"] = (
+                    rate,
+                    bandwidth,
+                    peak,
+                )
+    return list(rows.values())
+
+
+def best_run(row: dict) -> tuple[int | str, tuple[float, float, float]]:
+    """The fastest run of a row: (thread count or ``"gpu"``, its measurements)."""
+    return max(row["runs"].items(), key=lambda item: item[1][0])
+
+
+def print_table(rows: list[dict], threads: list[int], fipy: float) -> None:
+    """The table: per-thread rates, then the best one against FiPy and the two rooflines."""
+    bytes_per_step = 3 * hi.N_CELLS**2 * torch.tensor([], dtype=torch.float32).element_size()
+    rate_cols = " ".join(f"{f'{t} thr/s':>9}" for t in threads)
+    print(
+        f"{'device':6} {'method':11} {'batch':>5} {'substeps':>8} {rate_cols} {'best':>5} "
+        f"{'steps/s':>9} {'x FiPy':>7} {'GB/s':>6} {'of copy':>7} {'GFLOP/s':>7} {'of GEMM':>7}"
+    )
+    for row in rows:
+        label, (rate, bandwidth, peak) = best_run(row)
+        rates = " ".join(
+            f"{row['runs'][t][0]:9.0f}" if t in row["runs"] else f"{'-':>9}" for t in threads
+        )
+        label = f"{label}thr" if row["device"] == "cpu" else label
+        flops = rate * gemm_flops_per_step(row["method"])
+        gemm = f"{flops / 1e9:7.1f} {flops / peak:7.1%}" if flops else f"{'-':>7} {'-':>7}"
+        print(
+            f"{row['device']:6} {row['method']:11} {row['batch']:5d} {row['substeps']:8d} "
+            f"{rates} {label:>5} {rate:9.0f} {rate / fipy:7.0f} {rate * bytes_per_step / 1e9:6.2f} "
+            f"{rate * bytes_per_step / bandwidth:7.1%} {gemm}"
+        )
+
+
+def verdict(rows: list[dict], fipy: float) -> str:
+    """One line: the target row's best ratio against the 1000x target."""
+    key = ("cpu", "exponential", TARGET_BATCH)
+    row = next(r for r in rows if (r["device"], r["method"], r["batch"]) == key)
+    label, (rate, _, _) = best_run(row)
+    ratio = rate / fipy
+    outcome = "MEETS" if ratio >= TARGET_RATIO else "MISSES"
+    return (
+        f"verdict: batch {TARGET_BATCH}, exponential, CPU, best with {label} thread(s): "
+        f"{rate:.0f} env-steps/s = {ratio:.0f}x FiPy -> {outcome} the {TARGET_RATIO:.0f}x target"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer calls and repeats")
-    args = parser.parse_args()
-    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
-    fipy = fipy_rate(args.quick)
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} CPU threads")
-    print(f"FiPy (single env, implicit Euler, dt={hi.ENV_DT}): {fipy:.1f} steps/s")
-    header = (
-        f"{'device':6} {'method':11} {'batch':>5} {'substeps':>8} {'env-steps/s':>12} "
-        f"{'x FiPy':>8} {'GB/s':>7} {'of copy BW':>10}"
+    parser.add_argument(
+        "--threads",
+        default=f"1,{torch.get_num_threads()}",
+        help="comma-separated CPU thread counts to measure (default: 1 and torch's default)",
     )
-    for device in devices:
-        sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
-        bandwidth = copy_bandwidth(device, 2 if args.quick else 5, sync)
-        print(f"{device} copy bandwidth (read + write): {bandwidth / 1e9:.1f} GB/s")
-        print(header)
-        for method in ("exponential", "euler"):
-            for batch in BATCHES:
-                rate, substeps, nbytes = solver_rate(method, batch, device, args.quick)
-                achieved = rate * nbytes
-                print(
-                    f"{device:6} {method:11} {batch:5d} {substeps:8d} {rate:12.0f} "
-                    f"{rate / fipy:8.0f} {achieved / 1e9:7.2f} {achieved / bandwidth:10.1%}"
-                )
+    args = parser.parse_args()
+    threads = sorted({int(t) for t in args.threads.split(",")})
+    default_threads = torch.get_num_threads()
+    fipy = fipy_rate(args.quick)
+    print(
+        f"torch {torch.__version__}, {default_threads} CPU threads by default; "
+        f"FiPy (dt={hi.ENV_DT}, single env): {fipy:.1f} steps/s"
+    )
+    rows = measure("cpu", threads, args.quick)
+    torch.set_num_threads(default_threads)
+    if torch.cuda.is_available():
+        rows += measure("cuda", [default_threads], args.quick)
+    print_table(rows, threads, fipy)
+    print(
+        "GB/s: compulsory traffic (read T and S, write T_next: 30 kB per env step) vs a 64 MiB "
+        "copy; GFLOP/s: eigenbasis products (1.5 MFLOP per env step) vs a 1024^2 float32 GEMM"
+    )
+    print(verdict(rows, fipy))
 
 
 if __name__ == "__main__":

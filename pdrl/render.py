@@ -4,6 +4,11 @@
 pyplot, no display needed); :func:`write_episode` runs one episode under a policy and writes it
 as a GIF (or any format imageio knows from the suffix, e.g. ``.mp4`` with imageio-ffmpeg).
 
+Colours: a diverging map on a symmetric range ``[-vmax, vmax]`` that fits the data
+(:func:`colour_limit`: ``max |T|`` rounded up, at least ``2 T*`` on Heat Invader; a GIF uses one
+range for the whole episode). On Heat Invader the comfort threshold is drawn as the contours
+``T = T*`` (solid) and ``T = -T*`` (dashed) and the same lines on the colour bar.
+
 ``python -m pdrl.render`` writes ``docs/img/heat_invader_frame.png`` (the README frame) and,
 with ``--gif``, an episode of the proportional controller.
 """
@@ -11,6 +16,8 @@ with ``--gif``, an episode of the proportional controller.
 from __future__ import annotations
 
 import argparse
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -38,27 +45,61 @@ def partition_edges(layout: Layout) -> np.ndarray:
     return np.concatenate([vertical, horizontal], axis=-1).transpose(2, 0, 1)
 
 
-def render_frame(
-    env: FieldControlEnv,
-    index: int = 0,
-    title: str | None = None,
-    vmax: float | None = None,
+#: Mantissas of the "nice" colour limits (times a power of ten).
+_NICE = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+
+
+def nice_ceil(x: float) -> float:
+    """The smallest ``m * 10^e >= x`` with ``m`` in 1, 1.5, 2, 2.5, 3, 4, 5, 6, 8 (``x > 0``)."""
+    exponent = math.floor(math.log10(x))
+    return next(m * 10.0**exponent for m in _NICE if m * 10.0**exponent >= x * (1 - 1e-12))
+
+
+def colour_limit(env: FieldControlEnv, fields: np.ndarray) -> float:
+    """Symmetric colour limit for ``fields`` of ``env``: the largest ``|T|`` rounded up by
+    :func:`nice_ceil` (so nothing saturates), and on Heat Invader at least ``2 T*`` (so the
+    comfort band ``|T| <= T*`` fills at most the middle half of the colour bar)."""
+    floor = 2.0 * env.comfort_threshold if isinstance(env, HeatInvaderEnv) else 0.0
+    return nice_ceil(max(float(np.abs(fields).max()), floor, 1e-6))
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a frame shows of one env at one time: its field ``(H, W)``, the active invaders'
+    positions ``(n, 2)`` (empty on PDE Model) and a title."""
+
+    field: np.ndarray
+    invaders: np.ndarray
+    title: str
+
+
+def snapshot(env: FieldControlEnv, index: int = 0, title: str | None = None) -> Snapshot:
+    """The current state of env ``index`` of the batch, copied to numpy."""
+    field = env.field[index].detach().cpu().numpy().copy()  # independent of the env tensor
+    invaders = np.zeros((0, 2))
+    if isinstance(env, HeatInvaderEnv):
+        positions, amplitudes = env.invaders()
+        invaders = positions[index].cpu()[amplitudes[index].cpu() > 0].numpy()
+    return Snapshot(field, invaders, title or f"{type(env).__name__}  k={env.action_dim}")
+
+
+def draw(
+    shot: Snapshot,
+    layout: Layout,
+    vmax: float,
+    threshold: float | None = None,
     size_inches: float = 4.5,
     dpi: int = 100,
 ) -> np.ndarray:
-    """RGB ``(height, width, 3)`` uint8 picture of env ``index``'s current field.
-
-    Shows the field (diverging colours, symmetric range ``vmax``; default: 2 x ``T*`` on Heat
-    Invader, 1 on PDE Model), the actuator partition boundaries and descriptors, and on Heat
-    Invader the ``|T| = T*`` contour and the invaders (crosses).
-    """
-    field = env.field[index].detach().cpu().numpy()
-    heat_invader = isinstance(env, HeatInvaderEnv)
-    if vmax is None:
-        vmax = 2.0 * env.comfort_threshold if heat_invader else 1.0
+    """RGB ``(height, width, 3)`` uint8 picture of ``shot``: the field in diverging colours on
+    the symmetric range ``[-vmax, vmax]`` (values beyond it saturate), the actuator partition
+    boundaries and descriptors, the invaders (crosses) and, given the comfort ``threshold``
+    ``T*``, the contours ``T = T*`` (solid) and ``T = -T*`` (dashed), also marked on the colour
+    bar."""
+    field = shot.field
     fig = Figure(figsize=(size_inches, size_inches), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.11, 0.1, 0.68, 0.8))
+    ax = fig.add_axes((0.11, 0.1, 0.66, 0.8))
     image = ax.imshow(
         field,
         origin="lower",
@@ -68,41 +109,73 @@ def render_frame(
         vmax=vmax,
         interpolation="nearest",
     )
-    fig.colorbar(image, cax=fig.add_axes((0.82, 0.1, 0.035, 0.8)), label="T")
-    ax.add_collection(LineCollection(partition_edges(env.layout), colors="k", linewidths=0.5))
-    centres = env.layout.centres.numpy()
+    colour_bar = fig.colorbar(image, cax=fig.add_axes((0.8, 0.1, 0.035, 0.8)), label="T")
+    ax.add_collection(LineCollection(partition_edges(layout), colors="k", linewidths=0.5))
+    centres = layout.centres.numpy()
     ax.scatter(centres[:, 0], centres[:, 1], s=4, c="k", marker=".")
-    if heat_invader:
+    if threshold is not None:
         h, w = field.shape
         x, y = (np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h
-        ax.contour(x, y, np.abs(field), levels=[env.comfort_threshold], colors="k", linewidths=1.2)
-        positions, amplitudes = env.invaders()
-        active = amplitudes[index].cpu() > 0
-        p = positions[index].cpu()[active].numpy()
+        for level, style in ((-threshold, "dashed"), (threshold, "solid")):
+            colour_bar.ax.axhline(level, color="k", linewidth=1.2, linestyle=style)
+            if field.min() < level < field.max():  # else there is no contour to draw
+                ax.contour(x, y, field, [level], colors="k", linewidths=1.2, linestyles=style)
+        colour_bar.set_label(f"T   (lines: T = ±T*, T* = {threshold:g})")
+    if len(shot.invaders):
+        p = shot.invaders
         ax.scatter(p[:, 0], p[:, 1], s=120, c="gold", marker="X", edgecolors="k")
     ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="x", ylabel="y")
-    ax.set_title(title or f"{type(env).__name__}  k={env.action_dim}", fontsize=9)
+    fig.text(0.5, 0.95, shot.title, fontsize=9, ha="center")  # over axes and colour bar
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
+def _threshold(env: FieldControlEnv) -> float | None:
+    return env.comfort_threshold if isinstance(env, HeatInvaderEnv) else None
+
+
+def render_frame(
+    env: FieldControlEnv,
+    index: int = 0,
+    title: str | None = None,
+    vmax: float | None = None,
+    size_inches: float = 4.5,
+    dpi: int = 100,
+) -> np.ndarray:
+    """RGB ``(height, width, 3)`` uint8 picture of env ``index``'s current field (see
+    :func:`draw`). ``vmax``: the symmetric colour limit; default :func:`colour_limit` of this
+    field (pass one value to compare several frames on one scale)."""
+    shot = snapshot(env, index, title)
+    vmax = colour_limit(env, shot.field) if vmax is None else vmax
+    return draw(shot, env.layout, vmax, _threshold(env), size_inches, dpi)
+
+
 @torch.no_grad()
 def write_episode(
-    env: FieldControlEnv, policy, path: str | Path, index: int = 0, fps: int = 10
+    env: FieldControlEnv,
+    policy,
+    path: str | Path,
+    index: int = 0,
+    fps: int = 10,
+    vmax: float | None = None,
 ) -> Path:
     """Reset ``env``, run ``env.horizon`` steps of ``policy`` and write env ``index``'s episode
-    (initial frame + one per step, titled with step, reward and fan state) to ``path``."""
+    (initial frame + one per step, titled with step, reward and fan state) to ``path``, every
+    frame on one colour scale (default: :func:`colour_limit` over the whole episode)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     td = env.reset()
-    frames = [render_frame(env, index, title="step 0")]
+    shots = [snapshot(env, index, title="step 0")]
     for t in range(1, env.horizon + 1):
         out = env.step(policy(td))["next"]
         title = f"step {t}  reward {float(out['reward'][index]):.3f}"
         if "fan_on" in out:
             title += f"  fan {'ON' if bool(out['fan_on'][index]) else 'off'}"
-        frames.append(render_frame(env, index, title=title))
+        shots.append(snapshot(env, index, title))
         td = out
+    if vmax is None:
+        vmax = colour_limit(env, np.stack([shot.field for shot in shots]))
+    frames = [draw(shot, env.layout, vmax, _threshold(env)) for shot in shots]
     iio.imwrite(path, np.stack(frames), duration=1000 / fps, loop=0)
     return path
 

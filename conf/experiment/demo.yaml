@@ -8,7 +8,7 @@ defaults:
 
 action_dim: 25
 train:
-  episodes: 6
-  eval_every: 3
+  episodes: 20
+  eval_every: 5
 logger:
   mode: offline

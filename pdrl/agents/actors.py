@@ -169,7 +169,7 @@ class DescriptorActor(_FieldActor):
         a = self.first_state(feats.reshape(-1, feats.shape[-1])).unsqueeze(-2)  # (N, 1, m)
         c = _dedupe_batch(action_descriptors.reshape(-1, *action_descriptors.shape[-2:]))
         g = self.first_descriptor(self.phi(c))  # (1 or N, k, m)
-        z = self.out(torch.relu(a + g)).squeeze(-1)  # (N, k)
+        z = self.out((a + g).relu_()).squeeze(-1)  # (N, k); in-place ReLU: one pass less
         return self.scale(z.reshape(*lead, -1))
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from pdrl.analysis.aggregate import Curve, final_performance, learning_curves
 from pdrl.analysis.labels import ALGO_COLORS, algo_label, algo_sort_key, env_title
@@ -55,9 +56,9 @@ def plot_env(curves: list[Curve]) -> Figure:
     """One environment's figure: a panel per action dimension, a curve per algorithm."""
     if not curves or len({c.env for c in curves}) != 1:
         raise ValueError(f"curves must be non-empty and share one env, got {len(curves)}")
+    env = env_title(curves[0].env)
     dims = sorted({c.action_dim for c in curves})
     fig, axes = _new_figure(len(dims))
-    letters = "abcdefghijklmnopqrstuvwxyz"
     for i, (ax, k) in enumerate(zip(axes, dims, strict=True)):
         panel = sorted(
             (c for c in curves if c.action_dim == k), key=lambda c: algo_sort_key(c.algo)
@@ -76,9 +77,8 @@ def plot_env(curves: list[Curve]) -> Figure:
                 alpha=0.25,
                 lw=0,
             )
-        ax.set_title(
-            f"({letters[i % 26]}) {env_title(curves[0].env)}: action dimension = {k}", fontsize=10
-        )
+        ax.set_title(f"({chr(ord('a') + i)}) {env}: action dimension = {k}", fontsize=10)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("Number of Episodes")
         ax.set_ylabel("Mean Reward Per Episode")
         ax.grid(alpha=0.3)
@@ -141,6 +141,7 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
             ep, val = metrics["episode"][evaluated], metrics["eval_mean_reward"][evaluated]
             ax.plot(ep, val, "o-", label="eval (no noise)", ms=3, lw=1)
     ax.set_title(_run_title(run_dir))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("Episode")
     ax.set_ylabel("Mean Reward Per Step")
     ax.grid(alpha=0.3)

@@ -223,7 +223,7 @@ class PartitionAdapter(nn.Module):
         return nn.functional.one_hot(self.labels, self.k).T.float()
 
     def forward(self, u: Tensor) -> Tensor:
-        """``u``: ``(..., k)`` -> source field ``(..., H, W)``, same dtype as ``u``."""
+        """``u``: ``(..., k)`` -> new source field ``(..., H, W)``, same dtype as ``u``."""
         _check_action_dim(u, self.k)
         return u.index_select(-1, self.labels).unflatten(-1, self.grid_shape)
 
@@ -258,7 +258,7 @@ class GaussianAdapter(nn.Module):
         self.register_buffer("weight", weight.float().to(device))
 
     def forward(self, u: Tensor) -> Tensor:
-        """``u``: ``(..., k)`` -> source field ``(..., H, W)``."""
+        """``u``: ``(..., k)`` -> new source field ``(..., H, W)``."""
         _check_action_dim(u, self.k)
         return (u @ self.weight.to(u.dtype)).unflatten(-1, self.grid_shape)
 

@@ -1,8 +1,9 @@
-"""Shared machinery of the pdrl environments: specs, actuators, horizon, resets and seeding.
+"""Shared machinery of the pdrl environments: specs, actuators, solver, horizon, resets, seeding.
 
 :class:`FieldControlEnv` is a natively batched TorchRL ``EnvBase`` (``batch_size=[num_envs]``)
-whose state is a temperature field ``T`` of shape ``(num_envs, H, W)``. A subclass supplies the
-physics through three hooks:
+whose state is a temperature field ``T`` of shape ``(num_envs, H, W)``, advanced by a
+:class:`~pdrl.pde.ConvectionDiffusionSolver` (``env.solver``). A subclass supplies the physics
+through three hooks:
 
 - ``_begin_episodes(idx, uniforms) -> T0``: start new episodes for envs ``idx`` from their
   episode's uniform draws, returning their initial fields ``(n, H, W)``;
@@ -14,9 +15,15 @@ Randomness. Every random quantity of an episode is drawn at its reset from the e
 ``e``-th episode. Env ``i`` of a batch therefore behaves exactly like a single env built with
 ``first_env_index=i`` and the same seed, whatever the batch size, device or reset pattern, and
 ``set_seed`` makes rollouts bitwise reproducible.
+
+Speed. ``_step`` is on the hot path of every collector, so it does no per-step spec work: the
+outputs are built directly in their spec shapes and dtypes, packed with TensorDict's unchecked
+constructor, and the action is checked with one reduction (see ``_checked_action``).
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -25,6 +32,9 @@ from torchrl.data import Bounded, Categorical, Composite, TensorSpec, Unbounded
 from torchrl.envs import EnvBase
 
 from pdrl.envs.actuators import ADAPTERS, Layout, layout_for, make_adapter
+from pdrl.pde import ConvectionDiffusionSolver, FaceVelocity, Grid
+
+SOLVER_METHODS = ("exponential", "euler")
 
 _MASK64 = (1 << 64) - 1
 
@@ -64,6 +74,42 @@ def check_int(name: str, value: object, *, low: int = 1) -> int:
     return value
 
 
+def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
+    """Validate a string option; raises ValueError naming it, its value and the allowed ones."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    return value
+
+
+def build_solver(
+    grid: Grid,
+    *,
+    diffusivity: float,
+    dt: float,
+    bc: str,
+    solver_method: str,
+    velocity: FaceVelocity | None = None,
+    device: torch.device | str | None = None,
+) -> ConvectionDiffusionSolver:
+    """The env's integrator over one env step ``dt``.
+
+    The solver sub-steps ``dt`` to stay inside its stability (CFL) limit and refuses a ``dt``
+    that would need more sub-steps than it allows (``max_substeps``); its ``ValueError`` is
+    re-raised here naming the env constants that caused it (``dt``, ``solver_method``,
+    ``diffusivity``). ``solver_method`` must be one of :data:`SOLVER_METHODS`.
+    """
+    solver_method = check_choice("solver_method", solver_method, SOLVER_METHODS)
+    try:
+        return ConvectionDiffusionSolver(
+            grid, diffusivity, dt, bc, velocity=velocity, method=solver_method, device=device
+        )
+    except ValueError as err:
+        raise ValueError(
+            f"env step dt={dt!r} does not fit the solver (solver_method={solver_method!r}, "
+            f"{grid.ny}x{grid.nx} grid, diffusivity={diffusivity!r}): {err}"
+        ) from err
+
+
 class FieldControlEnv(EnvBase):
     """Batched control of a scalar field through ``k`` actuators (see module docstring).
 
@@ -84,7 +130,12 @@ class FieldControlEnv(EnvBase):
     def __init__(
         self,
         *,
-        grid_shape: tuple[int, int],
+        grid: Grid,
+        diffusivity: float,
+        dt: float,
+        bc: str,
+        velocity: FaceVelocity | None,
+        solver_method: str,
         action_dim: int,
         num_envs: int,
         device: torch.device | str,
@@ -98,19 +149,28 @@ class FieldControlEnv(EnvBase):
         num_envs = check_int("num_envs", num_envs)
         horizon = check_int("horizon", horizon)
         first_env_index = check_int("first_env_index", first_env_index, low=0)
-        if adapter not in ADAPTERS:
-            raise ValueError(f"adapter must be one of {ADAPTERS}, got {adapter!r}")
+        check_choice("adapter", adapter, ADAPTERS)
         if adapter_sigma is not None:
             check_number("adapter_sigma", adapter_sigma, positive=True)
         if layout is None:
-            layout = layout_for(check_int("action_dim", action_dim), grid_shape)
+            layout = layout_for(check_int("action_dim", action_dim), grid.shape)
+        solver = build_solver(
+            grid,
+            diffusivity=diffusivity,
+            dt=dt,
+            bc=bc,
+            solver_method=solver_method,
+            velocity=velocity,
+            device=device,
+        )
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.solver = solver
         self._horizon = horizon
         self._first_env_index = first_env_index
-        self.grid_shape = grid_shape
+        self.grid_shape = grid.shape
         self._adapter_kind = adapter
         self._adapter_sigma = adapter_sigma
-        self.register_buffer("_field", torch.zeros(num_envs, *grid_shape, device=self.device))
+        self.register_buffer("_field", torch.zeros(num_envs, *grid.shape, device=self.device))
         self.register_buffer("_steps", torch.zeros(num_envs, dtype=torch.long, device=self.device))
         self._episodes = [0] * num_envs
         self._generator = torch.Generator(device="cpu")
@@ -204,20 +264,19 @@ class FieldControlEnv(EnvBase):
     def _draw_episodes(self, idx: list[int]) -> Tensor:
         """``(len(idx), EPISODE_DRAWS)`` float32 uniforms in [0, 1) on ``self.device``; one fresh
         episode for each listed env (its episode counter advances)."""
-        draws = torch.empty(len(idx), self.EPISODE_DRAWS, dtype=torch.float64)
-        for row, i in enumerate(idx):
-            self._generator.manual_seed(
-                episode_seed(self._seed, self._first_env_index + i, self._episodes[i])
-            )
-            self._episodes[i] += 1
-            draws[row] = torch.rand(
-                self.EPISODE_DRAWS, generator=self._generator, dtype=torch.float64
-            )
-        return draws.to(self.device, torch.float32)
+        generator, episodes, offset = self._generator, self._episodes, self._first_env_index
+        rows = []
+        for i in idx:
+            generator.manual_seed(episode_seed(self._seed, offset + i, episodes[i]))
+            episodes[i] += 1
+            rows.append(torch.rand(self.EPISODE_DRAWS, generator=generator, dtype=torch.float64))
+        return torch.stack(rows).to(self.device, torch.float32)
 
     # ----------------------------------------------------------------- TorchRL hooks
     def _output(self, reward: Tensor | None) -> TensorDict:
-        truncated = (self._steps >= self._horizon).unsqueeze(-1)
+        """The step/reset TensorDict. Every value is built here in its spec's shape, dtype and
+        device, so the unchecked constructor is safe (TorchRL's envs use it the same way)."""
+        truncated = self._steps.ge(self._horizon).unsqueeze(-1)
         out = {
             "observation": self._field,
             "action_descriptors": self._descriptors.expand(self.num_envs, -1, -1),
@@ -227,8 +286,8 @@ class FieldControlEnv(EnvBase):
             "truncated": truncated,
         }
         if reward is not None:
-            out["reward"] = reward.unsqueeze(-1)
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+            out["reward"] = reward
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDict:
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -238,25 +297,37 @@ class FieldControlEnv(EnvBase):
             idx = mask.reshape(self.num_envs, -1).any(-1).nonzero().flatten().tolist()
         if idx:
             rows = torch.tensor(idx, device=self.device)
-            field = self._field.clone()
-            field[rows] = self._begin_episodes(rows, self._draw_episodes(idx))
-            self._field = field
-            self._steps = self._steps.index_fill(0, rows, 0)
+            initial = self._begin_episodes(rows, self._draw_episodes(idx))
+            self._field = self._with_rows(self._field, rows, initial)
+            self._steps.index_fill_(0, rows, 0)
         return self._output(None)
+
+    def _with_rows(self, state: Tensor, rows: Tensor, values: Tensor) -> Tensor:
+        """``state`` with ``state[rows] = values``, as a new tensor (earlier outputs may hold the
+        old one); just ``values`` when ``rows`` is every env."""
+        if len(rows) == self.num_envs:
+            return values
+        new = state.clone()
+        new[rows] = values
+        return new
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
         u = self._checked_action(tensordict.get("action"))
         field, reward = self._advance(u, self.adapter(u))
         self._field = field
-        self._steps = self._steps + 1
+        self._steps.add_(1)
         return self._output(reward)
 
     def _checked_action(self, action: Tensor) -> Tensor:
+        """``action`` ``(B, k)`` as float32 clipped to the bounds; raises ``ValueError`` on a
+        wrong shape or a non-finite entry (tested through the sum, one cheap reduction; the sum
+        of finite values overflows only for entries near the float limit, then every entry is
+        tested)."""
         expected = (self.num_envs, self.layout.k)
-        if not isinstance(action, Tensor) or tuple(action.shape) != expected:
+        if not isinstance(action, Tensor) or action.shape != expected:
             shape = tuple(action.shape) if isinstance(action, Tensor) else type(action)
             raise ValueError(f"action must have shape {expected} (num_envs, k), got {shape}")
-        if not torch.isfinite(action).all():
+        if not math.isfinite(action.sum()) and not torch.isfinite(action).all():
             raise ValueError("action contains non-finite values")
         return action.to(torch.float32).clamp(self.ACTION_LOW, self.ACTION_HIGH)
 
@@ -265,4 +336,6 @@ class FieldControlEnv(EnvBase):
         raise NotImplementedError
 
     def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+        """``u`` ``(B, k)`` clipped action, ``source = I(C, u)`` ``(B, H, W)`` (a fresh tensor
+        that ``_advance`` may overwrite) -> ``(T_next (B, H, W), reward (B, 1))`` float32."""
         raise NotImplementedError

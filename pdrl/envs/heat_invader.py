@@ -22,7 +22,7 @@ from torchrl.data import Categorical, TensorSpec
 from pdrl.envs.actuators import Layout
 from pdrl.envs.base import FieldControlEnv, check_int, check_number
 from pdrl.envs.sources import gaussian_bumps, reflect_unit
-from pdrl.pde import ConvectionDiffusionSolver, Grid, circulation_velocity
+from pdrl.pde import Grid, circulation_velocity
 
 
 class HeatInvaderEnv(FieldControlEnv):
@@ -60,7 +60,8 @@ class HeatInvaderEnv(FieldControlEnv):
     Args:
         action_dim: number of air conditioners ``k`` (layout from ``layout_for``).
         num_envs, device, seed, layout, adapter, adapter_sigma, solver_method,
-        first_env_index: as in :class:`~pdrl.envs.pde_model.PDEModelEnv`.
+        first_env_index: as in :class:`~pdrl.envs.pde_model.PDEModelEnv` (here both solver
+            methods sub-step the fan's advection, so a too large ``dt`` raises with either).
     """
 
     ACTION_LOW = -0.5
@@ -115,7 +116,12 @@ class HeatInvaderEnv(FieldControlEnv):
         self.EPISODE_DRAWS = 1 + 3 * self.max_invaders  # count; (x, y, heading) per invader
         grid = Grid(grid_size, grid_size)
         super().__init__(
-            grid_shape=grid.shape,
+            grid=grid,
+            diffusivity=self.diffusivity,
+            dt=self.dt,
+            bc="neumann",
+            velocity=circulation_velocity(grid, self.fan_peak_speed, dtype=torch.float32),
+            solver_method=solver_method,
             action_dim=action_dim,
             num_envs=num_envs,
             device=device,
@@ -125,16 +131,6 @@ class HeatInvaderEnv(FieldControlEnv):
             adapter_sigma=adapter_sigma,
             layout=layout,
             first_env_index=first_env_index,
-        )
-        velocity = circulation_velocity(grid, self.fan_peak_speed, self.device, torch.float32)
-        self.solver = ConvectionDiffusionSolver(
-            grid,
-            self.diffusivity,
-            self.dt,
-            "neumann",
-            velocity=velocity,
-            method=solver_method,
-            device=self.device,
         )
         centres = grid.cell_centres(self.device, torch.float32)
         self.register_buffer("_x", centres[0, :, 0].contiguous())
@@ -172,18 +168,20 @@ class HeatInvaderEnv(FieldControlEnv):
             ("_amplitude", self.invader_amplitude * active.float()),
             ("_fan_on", torch.zeros(n, dtype=torch.bool, device=self.device)),
         ):
-            new = getattr(self, name).clone()
-            new[idx] = value
-            setattr(self, name, new)
+            setattr(self, name, self._with_rows(getattr(self, name), idx, value))
         return torch.zeros(n, *self.grid_shape, device=self.device)
 
     def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
         centres, amplitudes = self.invaders(time_offset=0.5 * self.dt)  # mid-step positions
-        heat = gaussian_bumps(self._x, self._y, centres, amplitudes, self.invader_width)
-        cooling = -u.mean(-1)
-        fan_on = cooling > self.fan_threshold * -self.ACTION_LOW
-        field = self.solver(self._field, heat + source, fan_on.to(torch.float32))
-        discomfort = (field.abs() > self.comfort_threshold).to(torch.float32).mean(dim=(-2, -1))
-        cost = self.energy_cost * u.abs().mean(-1) + self.fan_cost * fan_on.to(torch.float32)
-        self._fan_on = fan_on
-        return field, -cost - discomfort
+        heat_and_source = gaussian_bumps(
+            self._x, self._y, centres, amplitudes, self.invader_width, add_to=source
+        )
+        fan_on = u.mean(-1, keepdim=True) < self.fan_threshold * self.ACTION_LOW  # (B, 1)
+        fan = fan_on.to(torch.float32)
+        field = self.solver(self._field, heat_and_source, fan.squeeze(-1))
+        # the fraction of cells with |T| > T*, counted in float (faster than bool reductions)
+        discomfort = field.abs().flatten(1).gt_(self.comfort_threshold).mean(-1, keepdim=True)
+        reward = u.abs().mean(-1, keepdim=True).mul_(-self.energy_cost)
+        reward.sub_(fan, alpha=self.fan_cost).sub_(discomfort)
+        self._fan_on = fan_on.squeeze(-1)
+        return field, reward

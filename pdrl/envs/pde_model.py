@@ -16,7 +16,7 @@ from torch import Tensor
 from pdrl.envs.actuators import Layout
 from pdrl.envs.base import FieldControlEnv, check_int, check_number
 from pdrl.envs.sources import gaussian_bumps
-from pdrl.pde import ConvectionDiffusionSolver, Grid
+from pdrl.pde import Grid
 
 
 class PDEModelEnv(FieldControlEnv):
@@ -52,7 +52,10 @@ class PDEModelEnv(FieldControlEnv):
             global RNG).
         layout: explicit actuator layout on the ``d x d`` grid (default: ``layout_for(k)``).
         adapter / adapter_sigma: ``"partition"`` (paper eq. 4) or ``"gaussian"`` (eq. 3).
-        solver_method: ``"exponential"`` (exact in time for the linear operator) or ``"euler"``.
+        solver_method: ``"exponential"`` (exact in time for the linear operator) or ``"euler"``
+            (anything else raises ``ValueError``). A ``dt`` that would need more explicit
+            sub-steps than the solver allows (its CFL limit; here only with ``"euler"``)
+            raises ``ValueError`` naming ``dt`` at construction.
         first_env_index: index of this batch's first env in the seeding scheme (see base).
     """
 
@@ -106,9 +109,13 @@ class PDEModelEnv(FieldControlEnv):
         if bump_margin >= 0.5:
             raise ValueError(f"bump_margin must be in [0, 0.5), got {bump_margin}")
         self.EPISODE_DRAWS = 2 * 4 * self.num_bumps
-        grid = Grid(grid_size, grid_size)
         super().__init__(
-            grid_shape=grid.shape,
+            grid=Grid(grid_size, grid_size),
+            diffusivity=self.diffusivity,
+            dt=self.dt,
+            bc="dirichlet",
+            velocity=None,
+            solver_method=solver_method,
             action_dim=action_dim,
             num_envs=num_envs,
             device=device,
@@ -119,10 +126,7 @@ class PDEModelEnv(FieldControlEnv):
             layout=layout,
             first_env_index=first_env_index,
         )
-        self.solver = ConvectionDiffusionSolver(
-            grid, self.diffusivity, self.dt, "dirichlet", method=solver_method, device=self.device
-        )
-        centres = grid.cell_centres(self.device, torch.float32)
+        centres = self.solver.grid.cell_centres(self.device, torch.float32)
         self.register_buffer("_x", centres[0, :, 0].contiguous())
         self.register_buffer("_y", centres[:, 0, 1].contiguous())
         self.register_buffer("_disturbance", torch.zeros_like(self._field))
@@ -145,12 +149,13 @@ class PDEModelEnv(FieldControlEnv):
 
     def _begin_episodes(self, idx: Tensor, uniforms: Tensor) -> Tensor:
         initial, disturbance = uniforms.chunk(2, dim=-1)
-        new = self._disturbance.clone()
-        new[idx] = self._bumps(disturbance)
-        self._disturbance = new
+        self._disturbance = self._with_rows(self._disturbance, idx, self._bumps(disturbance))
         return self._bumps(initial)
 
     def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
-        field = self.solver(self._field, self._disturbance + source, None)
-        reward = -field.square().mean(dim=(-2, -1)) - self.action_cost * u.square().mean(-1)
-        return field, reward
+        field = self.solver(self._field, source.add_(self._disturbance), None)
+        cells = field.flatten(1)
+        # r = -mean_z T^2 - lambda mean_i u_i^2, as two dot products, shape (B, 1)
+        reward = torch.linalg.vecdot(cells, cells).mul_(-1.0 / cells.shape[-1])
+        reward.sub_(torch.linalg.vecdot(u, u), alpha=self.action_cost / u.shape[-1])
+        return field, reward.unsqueeze(-1)

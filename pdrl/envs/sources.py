@@ -7,7 +7,12 @@ from torch import Tensor
 
 
 def gaussian_bumps(
-    x: Tensor, y: Tensor, centres: Tensor, amplitudes: Tensor, widths: Tensor
+    x: Tensor,
+    y: Tensor,
+    centres: Tensor,
+    amplitudes: Tensor,
+    widths: Tensor | float,
+    add_to: Tensor | None = None,
 ) -> Tensor:
     """Sum of isotropic Gaussian bumps ``sum_m a_m exp(-|z - c_m|^2 / (2 w_m^2))`` on a grid.
 
@@ -15,15 +20,18 @@ def gaussian_bumps(
         x: ``(W,)`` cell-centre x coordinates; y: ``(H,)`` cell-centre y coordinates.
         centres: ``(n, m, 2)`` bump centres ``(x, y)``; amplitudes: ``(n, m)``;
             widths: ``(n, m)`` or broadcastable (standard deviation, same units as ``x``).
+        add_to: optional ``(n, H, W)`` field the bumps are added to (fused into the product).
 
     Returns:
-        ``(n, H, W)`` field, computed separably (``exp`` on ``H + W`` points per bump).
+        ``(n, H, W)`` new field (``add_to +`` the bumps), computed separably (``exp`` on
+        ``H + W`` points per bump, then one batched ``(H, m) @ (m, W)`` product).
     """
     widths = torch.as_tensor(widths, dtype=x.dtype, device=x.device).expand_as(amplitudes)
     inv = 1.0 / (2.0 * widths.square()).unsqueeze(-1)
     gx = torch.exp(-(x - centres[..., 0:1]).square() * inv)  # (n, m, W)
     gy = torch.exp(-(y - centres[..., 1:2]).square() * inv)  # (n, m, H)
-    return torch.einsum("nmh,nmw->nhw", gy * amplitudes.unsqueeze(-1), gx)
+    gy = (gy * amplitudes.unsqueeze(-1)).transpose(-2, -1)  # (n, H, m)
+    return torch.bmm(gy, gx) if add_to is None else torch.baddbmm(add_to, gy, gx)
 
 
 def reflect_unit(s: Tensor) -> Tensor:

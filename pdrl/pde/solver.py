@@ -6,11 +6,12 @@ import torch
 from torch import nn
 
 from pdrl.pde.grid import Grid
-from pdrl.pde.spectral import laplacian_eigenbasis_1d, phi1, propagator_1d
+from pdrl.pde.spectral import drop_negligible, laplacian_eigenbasis_1d, phi1
 from pdrl.pde.stencil import (
     BOUNDARY_CONDITIONS,
     CENTRE,
     apply_stencil,
+    flat_ranges,
     laplacian_stencil,
     stencil_support,
 )
@@ -19,6 +20,9 @@ from pdrl.pde.velocity import FaceVelocity, advection_stencil
 
 METHODS = ("exponential", "euler")
 DTYPES = (torch.float32, torch.float64)
+# CPU: bytes per field, chunk and thread (64 envs at 50 x 50 float32), so that a chunk's few work
+# fields stay in a core's L2 cache (measured fastest on a 2 MB-L2 Xeon; 256 envs: 20 % slower)
+CPU_CHUNK_BYTES = 640 * 1024
 
 
 class ConvectionDiffusionSolver(nn.Module):
@@ -29,17 +33,22 @@ class ConvectionDiffusionSolver(nn.Module):
     first-order upwind advection with no flow through the walls.  ``S`` (per unit time) is held
     constant over ``dt``; ``s`` is a per-batch-element velocity scale in ``[0, 1]`` (the fan).
 
-    Time, ``method="exponential"`` (default): diffusion plus source is integrated exactly in the
-    discrete sine/cosine eigenbasis, ``T^ <- exp(lam t) T^ + t phi1(lam t) S^``, applied in
-    physical space as ``E_y T E_x + G_t`` (``E = exp(t L_1d)`` dense and symmetric, ``G_t`` the
-    exact response to the constant source, computed once per call).  Without flow (no
-    ``velocity`` or ``velocity_scale=None``) that is one exact step of ``dt``.  With flow, Strang
-    splitting ``D(dt/2) A(h)^n D(dt/2)``: ``D`` = exact diffusion + source, ``A(h)`` = one
-    forward-Euler upwind advection step of ``h = dt / n``, ``n = substeps`` the smallest integer
-    with ``h * max_cell_outflow_rate <= cfl_safety`` (the positivity limit of upwind Euler; 3 for
-    the Heat Invader).  With a scale of 0 the ``A`` steps are the identity and the result is the
-    exact ``D(dt)``.  The time error is dominated by the first-order advection steps (Heat
-    Invader, 30 env steps: 0.7 % relative L2 against a converged solution).
+    Time, ``method="exponential"`` (default): diffusion plus source, ``D(t)``, is integrated
+    exactly in the discrete sine/cosine eigenbasis ``V``: ``T^ = V_y^T T V_x``,
+    ``T^ <- exp(lam t) T^ + t phi1(lam t) S^``, ``T = V_y T^ V_x^T``.  That is three 2-D
+    transforms (``T`` and ``S`` forward, one inverse; each two dense ``n x n`` products per
+    field; ``exp(lam t)`` is separable, so it is folded into ``T``'s forward bases).  A source
+    shared by the whole batch (one ``(H, W)`` field) is transformed once per call.  Without flow
+    (no ``velocity`` or ``velocity_scale=None``) one step is the exact ``D(dt)``.  With flow,
+    Strang splitting ``A(dt/2) D(dt) A(dt/2)`` (symmetric, so the splitting error is second
+    order): each ``A(dt/2)`` is ``substeps / 2`` forward-Euler upwind advection steps of
+    ``h = step_size = dt / substeps``, the fewest with ``h * max_cell_outflow_rate <= cfl_safety``
+    (the positivity limit of upwind Euler; 4 steps of CFL 0.625 for the Heat Invader).  With a
+    scale of 0 the ``A`` steps are the identity and the result is the exact ``D(dt)``.  The
+    time error is dominated by the first-order advection steps, so it is first order in ``dt``
+    overall (Heat Invader, 30 env steps: 0.64 % relative L2 against a converged solution).  On
+    CPU the batch is processed in chunks of ``CPU_CHUNK_BYTES`` per field and thread, so that a
+    chunk's work fields stay in the L2 cache.
 
     Time, ``method="euler"`` (reference): explicit forward Euler of the whole operator with
     ``n`` steps, ``h * max_cells(kappa |L_CC| + outflow_rate) <= cfl_safety`` (for a square grid
@@ -62,6 +71,8 @@ class ConvectionDiffusionSolver(nn.Module):
         device: where the buffers live.
         cfl_safety: the fraction of the positivity limit used per sub-step, in ``(0, 1]``.
         check_output: raise ``FloatingPointError`` if the output is non-finite.
+        max_substeps: the most sub-steps per ``dt`` the CFL limits may ask for (an int >= 1);
+            a larger ``dt`` raises ``ValueError`` naming the largest allowed ``dt``.
     """
 
     def __init__(
@@ -76,6 +87,8 @@ class ConvectionDiffusionSolver(nn.Module):
         device: torch.device | str | None = None,
         cfl_safety: float = 0.9,
         check_output: bool = True,
+        *,
+        max_substeps: int = 10_000,
     ) -> None:
         super().__init__()
         if not isinstance(grid, Grid):
@@ -90,7 +103,12 @@ class ConvectionDiffusionSolver(nn.Module):
         self.cfl_safety = require_positive("cfl_safety", cfl_safety)
         if self.cfl_safety > 1:
             raise ValueError(f"cfl_safety must be in (0, 1], got {cfl_safety!r}")
+        if isinstance(max_substeps, bool) or not isinstance(max_substeps, int) or max_substeps < 1:
+            raise ValueError(f"max_substeps must be an int >= 1, got {max_substeps!r}")
+        self.max_substeps = max_substeps
         self.check_output = bool(check_output)
+        self._workspace: dict[str, torch.Tensor] = {}
+        self._sweep_cache: tuple | None = None
         if velocity is not None:
             if not isinstance(velocity, FaceVelocity):
                 raise TypeError(f"velocity must be a FaceVelocity, got {type(velocity).__name__}")
@@ -102,42 +120,88 @@ class ConvectionDiffusionSolver(nn.Module):
             advection = advection_stencil(velocity.to("cpu", torch.float64), grid)
         else:
             advection = None
-        outflow_rate = 0.0 if advection is None else float(-advection[CENTRE].min())
-        # upwind neighbours are zero where the flow leaves a cell: skip those bands
-        self._advection_support = None if advection is None else stencil_support(advection)
         laplacian = self.diffusivity * laplacian_stencil(grid, bc)
 
-        def buffer(name: str, value: torch.Tensor | None) -> None:
-            value = None if value is None else value.to(device=device, dtype=dtype).contiguous()
-            self.register_buffer(name, value)
-
         if self.method == "exponential":
-            self.substeps = max(1, math.ceil(self.dt * outflow_rate / self.cfl_safety))
-            self.step_size = self.dt / self.substeps
-            ny, nx = grid.shape
-            basis_x, lam_x = laplacian_eigenbasis_1d(nx, grid.dx, bc)
-            basis_y, lam_y = laplacian_eigenbasis_1d(ny, grid.dy, bc)
-            lam_x, lam_y = self.diffusivity * lam_x, self.diffusivity * lam_y
-            lam = lam_y[:, None] + lam_x[None, :]
-            buffer("basis_x", basis_x)
-            buffer("basis_y", basis_y)
-            buffer("basis_x_t", basis_x.T)
-            buffer("basis_y_t", basis_y.T)
-            for tag, time in (("dt", self.dt), ("half", 0.5 * self.dt)):
-                buffer(f"prop_x_{tag}", propagator_1d(basis_x, lam_x, time))
-                buffer(f"prop_y_{tag}", propagator_1d(basis_y, lam_y, time))
-                buffer(f"source_gain_{tag}", time * phi1(time * lam))
-            buffer("advection", advection)
+            self._setup_exponential(advection, dtype, device)
         else:
-            rate = -laplacian[CENTRE]
-            if advection is not None:
-                rate = rate - advection[CENTRE]
-            self.substeps = max(1, math.ceil(self.dt * float(rate.max()) / self.cfl_safety))
-            self.step_size = self.dt / self.substeps
-            still = self.step_size * laplacian
-            still[CENTRE] += 1.0
-            buffer("still_coeffs", still)
-            buffer("flow_coeffs", None if advection is None else self.step_size * advection)
+            self._setup_euler(laplacian, advection, dtype, device)
+
+    def _count_substeps(self, rate: float, stages: int) -> int:
+        """Sub-steps per ``dt`` for ``stages`` equal stages of explicit steps limited by ``rate``.
+
+        Each stage of ``dt / stages`` takes the fewest equal steps ``h`` with
+        ``h * rate <= cfl_safety``; raises ``ValueError`` if the total exceeds ``max_substeps``.
+        """
+        # a relative 1e-9 slack keeps a dt at a limit (up to rounding) from needing one more step
+        per_stage = max(1, math.ceil((self.dt / stages) * rate / self.cfl_safety * (1 - 1e-9)))
+        total = stages * per_stage
+        if total > self.max_substeps:
+            largest = (self.max_substeps // stages) * stages * self.cfl_safety / rate
+            # 6 significant digits, rounded down (within the 1e-9 slack of the limit)
+            scale = 10.0 ** (5 - math.floor(math.log10(largest)))
+            shown = math.floor(largest * scale * (1 + 1e-9)) / scale
+            raise ValueError(
+                f"dt={self.dt!r} would need {total} sub-steps (CFL limit: step * {rate:.6g}/time "
+                f"<= cfl_safety={self.cfl_safety}), more than max_substeps={self.max_substeps}; "
+                f"the largest allowed dt is {shown!r} (or raise max_substeps)"
+            )
+        return total
+
+    def _buffer(
+        self,
+        name: str,
+        value: torch.Tensor | None,
+        dtype: torch.dtype,
+        device: torch.device | str | None,
+    ) -> None:
+        value = None if value is None else value.to(device=device, dtype=dtype).contiguous()
+        self.register_buffer(name, value)
+
+    def _setup_exponential(
+        self, advection: torch.Tensor | None, dtype: torch.dtype, device: torch.device | str | None
+    ) -> None:
+        """Eigenbases (plain and decayed by ``exp(dt lam)``), source gain, advection steps."""
+        outflow_rate = 0.0 if advection is None else float(-advection[CENTRE].min())
+        # two advection half-steps around D(dt); no flow: one exact D(dt)
+        self.substeps = 1 if advection is None else self._count_substeps(outflow_rate, 2)
+        self.step_size = self.dt / self.substeps
+        grid = self.grid
+        basis_x, lam_x = laplacian_eigenbasis_1d(grid.nx, grid.dx, self.bc)
+        basis_y, lam_y = laplacian_eigenbasis_1d(grid.ny, grid.dy, self.bc)
+        lam_x, lam_y = self.diffusivity * lam_x, self.diffusivity * lam_y
+        lam = lam_y[:, None] + lam_x[None, :]
+        self._buffer("basis_x", basis_x, dtype, device)
+        self._buffer("basis_x_t", basis_x.T, dtype, device)
+        self._buffer("basis_y", basis_y, dtype, device)
+        self._buffer("basis_y_t", basis_y.T, dtype, device)
+        # exp(dt (lam_y + lam_x)) T^ = (exp(dt lam_y) V_y^T) T (V_x exp(dt lam_x))
+        decayed_x = drop_negligible(basis_x * torch.exp(self.dt * lam_x), dtype)
+        decayed_y = drop_negligible(basis_y * torch.exp(self.dt * lam_y), dtype)
+        self._buffer("decayed_x", decayed_x, dtype, device)
+        self._buffer("decayed_y_t", decayed_y.T, dtype, device)
+        self._buffer("source_gain", self.dt * phi1(self.dt * lam), dtype, device)
+        step = None if advection is None else self.step_size * advection
+        self._buffer("advection_step", step, dtype, device)
+        # upwind neighbours are zero where the flow leaves a cell: skip those bands
+        self._advection_support = None if advection is None else stencil_support(advection)
+
+    def _setup_euler(
+        self,
+        laplacian: torch.Tensor,
+        advection: torch.Tensor | None,
+        dtype: torch.dtype,
+        device: torch.device | str | None,
+    ) -> None:
+        """Sub-step count from the positivity limit and the per-sub-step stencils."""
+        rate = -laplacian[CENTRE] if advection is None else -laplacian[CENTRE] - advection[CENTRE]
+        self.substeps = self._count_substeps(float(rate.max()), 1)
+        self.step_size = self.dt / self.substeps
+        still = self.step_size * laplacian
+        still[CENTRE] += 1.0
+        self._buffer("still_coeffs", still, dtype, device)
+        flow = None if advection is None else self.step_size * advection
+        self._buffer("flow_coeffs", flow, dtype, device)
 
     @property
     def _reference(self) -> torch.Tensor:
@@ -146,7 +210,8 @@ class ConvectionDiffusionSolver(nn.Module):
     @property
     def has_velocity(self) -> bool:
         """Whether the solver was built with an airflow."""
-        return (self.advection if self.method == "exponential" else self.flow_coeffs) is not None
+        flow = self.advection_step if self.method == "exponential" else self.flow_coeffs
+        return flow is not None
 
     def extra_repr(self) -> str:
         return (
@@ -232,47 +297,148 @@ class ConvectionDiffusionSolver(nn.Module):
             )
         return scale[..., None, None]
 
+    def _scratch(self, name: str, shape: torch.Size | tuple[int, ...]) -> torch.Tensor:
+        """A contiguous work buffer of ``shape`` reused across calls (fresh large allocations
+        page-fault on CPU): a view of flat storage that grows to the largest size asked for."""
+        ref = self._reference
+        size = math.prod(shape)
+        buf = self._workspace.get(name)
+        if buf is None or buf.numel() < size or buf.dtype != ref.dtype or buf.device != ref.device:
+            buf = torch.empty(size, dtype=ref.dtype, device=ref.device)
+            self._workspace[name] = buf
+        return buf[:size].view(shape)
+
     def _exponential(
         self, T: torch.Tensor, source: torch.Tensor | None, scale: torch.Tensor | None
     ) -> torch.Tensor:
-        tag = "dt" if scale is None else "half"
-        gain = None if source is None else self._source_response(source, tag)
-        T = self._diffuse(T, tag, gain)
+        """Flatten the batch, transform a shared source once, step chunk by chunk."""
+        h, w = self.grid.shape
+        flat_T = T.reshape(-1, h, w)
+        out = _fresh_like(T)
+        flat_out = out.view(-1, h, w)
+        batch = flat_T.shape[0]
+        shared_source = None
+        if source is not None and source.numel() == h * w:  # one field for the whole batch
+            shared_source = self._to_spectrum(source.reshape(1, h, w), "shared_source")
+        elif source is not None:
+            source = source.expand(T.shape).reshape(-1, h, w)
+        if scale is not None:
+            scale = scale.expand(*T.shape[:-2], 1, 1).reshape(-1, 1, 1)
+        chunk = batch
+        if T.device.type == "cpu":  # each intra-op thread gets about CPU_CHUNK_BYTES per field
+            chunk = max(1, CPU_CHUNK_BYTES * torch.get_num_threads() // (h * w * T.element_size()))
+        for lo in range(0, batch, chunk):
+            hi = min(lo + chunk, batch)
+            if source is None or shared_source is not None:
+                source_hat = shared_source
+            else:
+                source_hat = self._to_spectrum(source[lo:hi], "source_hat")
+            self._step_chunk(
+                flat_T[lo:hi], source_hat, None if scale is None else scale[lo:hi], flat_out[lo:hi]
+            )
+        return out
+
+    def _step_chunk(
+        self,
+        T: torch.Tensor,
+        source_hat: torch.Tensor | None,
+        scale: torch.Tensor | None,
+        out: torch.Tensor,
+    ) -> None:
+        """``out = D(dt) T`` or ``A(dt/2) D(dt) A(dt/2) T`` for a chunk ``(n, H, W)``."""
+        state = T
+        if scale is not None:
+            state = self._advect_half(T, scale, self._scratch("state", T.shape))
+        # T^ <- exp(dt lam) T^ + dt phi1(dt lam) S^, the decay folded into the forward bases
+        spectrum = self._scratch("spectrum", T.shape)
+        self._transform(state, self.decayed_y_t, self.decayed_x, out=spectrum)
+        if source_hat is not None:
+            spectrum.addcmul_(self.source_gain, source_hat)
         if scale is None:
-            return T
-        step = self.step_size * scale
-        work = torch.empty_like(T)
-        for _ in range(self.substeps):
-            apply_stencil(T, self.advection, out=work, support=self._advection_support)
-            T.addcmul_(step, work)
-        return self._diffuse(T, tag, gain)
+            self._transform(spectrum, self.basis_y, self.basis_x_t, out=out)
+            return
+        self._transform(spectrum, self.basis_y, self.basis_x_t, out=state)
+        self._advect_half(state, scale, out)
 
-    def _diffuse(self, T: torch.Tensor, tag: str, gain: torch.Tensor | None) -> torch.Tensor:
-        """``E_y T E_x + G``: exact diffusion (and source response ``G``) over one split."""
-        rows = torch.matmul(getattr(self, f"prop_y_{tag}"), T).view(-1, self.grid.nx)
-        out = (rows @ getattr(self, f"prop_x_{tag}")).view(T.shape)
-        return out if gain is None else out.add_(gain)
+    def _transform(
+        self, field: torch.Tensor, left: torch.Tensor, right: torch.Tensor, out: torch.Tensor
+    ) -> torch.Tensor:
+        """``out = left @ field @ right`` for ``field (n, H, W)``: two dense products."""
+        rows = torch.matmul(left, field, out=self._scratch("rows", field.shape))
+        torch.mm(rows.view(-1, self.grid.nx), right, out=out.view(-1, self.grid.nx))
+        return out
 
-    def _source_response(self, source: torch.Tensor, tag: str) -> torch.Tensor:
-        """``G = V_y (gain * (V_y^T S V_x)) V_x^T``: the exact response to ``S`` over the step."""
-        nx = self.grid.nx
-        spectral = torch.matmul(self.basis_y_t, source).view(-1, nx) @ self.basis_x
-        spectral = spectral.view(source.shape).mul_(getattr(self, f"source_gain_{tag}"))
-        physical = torch.matmul(self.basis_y, spectral).view(-1, nx) @ self.basis_x_t
-        return physical.view(source.shape)
+    def _to_spectrum(self, source: torch.Tensor, name: str) -> torch.Tensor:
+        """``S^ = V_y^T S V_x`` of ``source (n, H, W)`` in the work buffer ``name``."""
+        return self._transform(
+            source, self.basis_y_t, self.basis_x, self._scratch(name, source.shape)
+        )
+
+    def _advect_half(self, T: torch.Tensor, scale: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
+        """``A(dt/2)``: ``substeps / 2`` upwind Euler steps ``T <- T + h s A T`` into ``out``.
+
+        ``s`` is per batch element, so ``h s A T = (h A)(s T)``: one scaling pass, the centre
+        term fused with the ``T +``, then one shifted multiply-add per upwind neighbour band
+        (in place in ``out`` after the first step; the slices are made once per call).
+        """
+        n, cells = T.shape[0], self.grid.nx * self.grid.ny
+        scaled = self._scratch("scaled", T.shape)
+        flat_scaled, flat_out = scaled.view(n, cells), out.view(n, cells)
+        centre, neighbours = self._sweep_coefficients()
+        terms = [
+            (flat_out[:, start:stop], coeff, flat_scaled[:, start + shift : stop + shift])
+            for coeff, start, stop, shift in neighbours
+        ]
+        for _ in range(self.substeps // 2):
+            torch.mul(T, scale, out=scaled)
+            torch.addcmul(T, centre, scaled, out=out)
+            for target, coeff, upwind in terms:
+                target.addcmul_(coeff, upwind)
+            T = out
+        return out
+
+    def _sweep_coefficients(self) -> tuple[torch.Tensor, list[tuple[torch.Tensor, int, int, int]]]:
+        """The centre of ``h A`` ``(H, W)`` and its neighbour bands ``(coeff, start, stop, shift)``.
+
+        Views of the ``advection_step`` buffer, rebuilt when the buffer moves (``.to``).
+        """
+        step = self.advection_step
+        key = (step.data_ptr(), step.device, step.dtype)
+        if self._sweep_cache is None or self._sweep_cache[0] != key:
+            flat = step.view(5, -1)
+            bands = [
+                (flat[k, start:stop], start, stop, shift)
+                for k, start, stop, shift in flat_ranges(self.grid.shape, self._advection_support)
+            ]
+            self._sweep_cache = (key, (step[CENTRE], bands))
+        return self._sweep_cache[1]
 
     def _euler(
         self, T: torch.Tensor, source: torch.Tensor | None, scale: torch.Tensor | None
     ) -> torch.Tensor:
         coeffs = self.still_coeffs
         if scale is not None:
-            coeffs = torch.addcmul(coeffs, scale[..., None, :, :], self.flow_coeffs)
-        step_source = None if source is None else self.step_size * source
-        for _ in range(self.substeps):
-            T = apply_stencil(T, coeffs)
-            if step_source is not None:
-                T.add_(step_source)
+            scale = scale[..., None, :, :]
+            shape = torch.broadcast_shapes(scale.shape, coeffs.shape)
+            coeffs = torch.addcmul(
+                coeffs, scale, self.flow_coeffs, out=self._scratch("coeffs", shape)
+            )
+        step_source = None
+        if source is not None:
+            step_source = torch.mul(
+                source, self.step_size, out=self._scratch("source", source.shape)
+            )
+        for k in range(self.substeps):
+            last = k == self.substeps - 1
+            out = _fresh_like(T) if last else self._scratch(f"ping{k % 2}", T.shape)
+            apply_stencil(T, coeffs, out=out)
+            T = out if step_source is None else out.add_(step_source)
         return T
+
+
+def _fresh_like(T: torch.Tensor) -> torch.Tensor:
+    """A new contiguous tensor of ``T``'s shape, dtype and device (the returned field)."""
+    return torch.empty(T.shape, dtype=T.dtype, device=T.device)
 
 
 def _broadcast_shape(a: torch.Size, b: torch.Size) -> torch.Size | None:

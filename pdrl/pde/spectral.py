@@ -43,6 +43,11 @@ def phi1(z: torch.Tensor) -> torch.Tensor:
     return torch.where(zero, torch.ones_like(z), torch.expm1(safe) / safe)
 
 
-def propagator_1d(basis: torch.Tensor, eigenvalues: torch.Tensor, time: float) -> torch.Tensor:
-    """``exp(time * L) = V diag(exp(time * lam)) V^T`` for one axis, ``(n, n)`` symmetric."""
-    return (basis * torch.exp(time * eigenvalues)) @ basis.T
+def drop_negligible(matrix: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """Zero the entries below ``eps(dtype)^2 * max|matrix|`` (far below ``dtype``'s rounding).
+
+    Decayed bases ``V diag(exp(t lam))`` of stiff modes fall into the subnormal range; products
+    with subnormals are processed tens of times slower by x86 CPUs.
+    """
+    cutoff = torch.finfo(dtype).eps ** 2 * matrix.abs().max()
+    return torch.where(matrix.abs() < cutoff, torch.zeros_like(matrix), matrix)

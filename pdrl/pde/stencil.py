@@ -2,8 +2,8 @@
 
 A stencil is one tensor ``(..., 5, H, W)`` of coefficients ``[centre, west, east, south, north]``:
 ``(L T)[i, j] = c_C T[i, j] + c_W T[i, j-1] + c_E T[i, j+1] + c_S T[i-1, j] + c_N T[i+1, j]``.
-Neighbour coefficients that would reach outside the domain are zero (boundary conditions are
-folded into ``c_C``), so stencils add and scale linearly: ``a * S1 + b * S2`` is the stencil of
+Neighbour coefficients that would reach outside the domain must be zero (boundary conditions
+are folded into ``c_C``), so stencils add and scale linearly: ``a * S1 + b * S2`` is the stencil of
 ``a L1 + b L2``.  West/east are along ``x`` (axis -1), south/north along ``y`` (axis -2).
 """
 
@@ -29,24 +29,46 @@ def apply_stencil(
 ) -> torch.Tensor:
     """Apply the stencil ``coeffs (..., 5, H, W)`` to ``T (..., H, W)`` (leading dims broadcast).
 
+    The fields are processed as flat ``(..., H*W)`` rows, so every neighbour term is one
+    contiguous shifted slice (long vectorised loops); a west/east shift that wraps into the
+    next row meets a zero coefficient, which the stencil's wall convention guarantees.
+
     Args:
-        out: optional result tensor (the broadcast shape, not aliasing ``T``), written in place.
+        out: optional contiguous result tensor (the broadcast shape, not aliasing ``T``).
         support: optional, from :func:`stencil_support`: for each neighbour (west, east, south,
             north) the box outside which its coefficient is zero (``None``: zero everywhere), so
-            the work is skipped there.  Default: each neighbour's whole valid range.
+            the work is skipped there.  Default: the whole field.
     """
-    out = torch.mul(coeffs[..., CENTRE, :, :], T, out=out)
     h, w = T.shape[-2:]
-    for (k, dr, dc), box in zip(NEIGHBOURS, support or (None,) * 4, strict=True):
-        if support is None:  # the rows/columns that have this neighbour
-            box = (max(0, -dr), h - max(0, dr), max(0, -dc), w - max(0, dc))
-        elif box is None:
-            continue
-        r0, r1, c0, c1 = box
-        out[..., r0:r1, c0:c1].addcmul_(
-            coeffs[..., k, r0:r1, c0:c1], T[..., r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+    flat_T = T.reshape(*T.shape[:-2], h * w)
+    flat_c = coeffs.reshape(*coeffs.shape[:-2], h * w)
+    out = torch.mul(coeffs[..., CENTRE, :, :], T, out=out)
+    flat_out = out.view(*out.shape[:-2], h * w)
+    for k, start, stop, shift in flat_ranges((h, w), support):
+        flat_out[..., start:stop].addcmul_(
+            flat_c[..., k, start:stop], flat_T[..., start + shift : stop + shift]
         )
     return out
+
+
+def flat_ranges(
+    shape: tuple[int, int], support: tuple[Box | None, ...] | None = None
+) -> list[tuple[int, int, int, int]]:
+    """``(k, start, stop, shift)`` per neighbour: ``out[start:stop] += c_k * T[start + shift:...]``.
+
+    Ranges index the flat ``H*W`` field; ``support`` (from :func:`stencil_support`) limits each
+    neighbour to the span of its box (``None`` boxes are dropped; default: the whole field).
+    """
+    h, w = shape
+    ranges = []
+    for (k, dr, dc), box in zip(NEIGHBOURS, support or ((0, h, 0, w),) * 4, strict=True):
+        if box is None:
+            continue
+        shift = dr * w + dc
+        start = max(box[0] * w + box[2], -shift)
+        stop = min((box[1] - 1) * w + box[3], h * w - shift)
+        ranges.append((k, start, stop, shift))
+    return ranges
 
 
 def stencil_support(coeffs: torch.Tensor) -> tuple[Box | None, ...]:

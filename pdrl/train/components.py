@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
 from torchrl.envs import EnvBase, InitTracker, TransformedEnv
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
@@ -33,6 +34,27 @@ REPLAY_KEYS = (
     ("next", "terminated"),
     ("next", "truncated"),
 )
+
+
+class FusedSoftUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate`` (``target <- target + tau (source - target)``, bitwise the
+    same ``lerp_``), with its per-step TensorDict traversal replaced by one cached
+    ``torch._foreach_lerp_`` over all parameter tensors: 0.65 -> 0.13 ms per update measured
+    at k=256 on one thread, i.e. ~7 % of a training run. The cache holds the tensors
+    themselves, which stay valid because optimisers and ``load_state_dict`` update them in
+    place.
+    """
+
+    def step(self) -> None:
+        cache = self.__dict__.get("_fused_cache")
+        if cache is None:
+            sources, targets = [], []
+            for key, source in self._sources.items(True, True):
+                key = key if isinstance(key, tuple) else (key,)
+                sources.append(source.data)
+                targets.append(self._targets[("target_" + key[0], *key[1:])].data)
+            cache = self.__dict__["_fused_cache"] = (targets, sources)
+        torch._foreach_lerp_(cache[0], cache[1], 1 - self.eps)
 
 
 def build_env(spec: RunSpec, num_envs: int, seed: int) -> EnvBase:
@@ -61,14 +83,16 @@ class Components:
     exploration: TensorDictModule
     action_check: FiniteActionCheck
     policy: TensorDictSequential
+    eval_policy: TensorDictSequential
     loss: DDPGLoss
-    target_updater: SoftUpdate
+    target_updater: FusedSoftUpdate
     actor_optim: torch.optim.Optimizer
     critic_optim: torch.optim.Optimizer
     replay: ReplayBuffer
     uses_descriptors: bool
     frames_per_episode: int
     batch_size: int
+    device: str
 
 
 def build_components(spec: RunSpec) -> Components:
@@ -99,7 +123,7 @@ def build_components(spec: RunSpec) -> Components:
     policy = TensorDictSequential(actor, exploration, check)
     loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=spec.algo.gamma)
-    updater = SoftUpdate(loss, tau=spec.algo.tau)
+    updater = FusedSoftUpdate(loss, tau=spec.algo.tau)
     fused = torch.device(spec.device).type in ("cpu", "cuda")
     actor_optim = torch.optim.Adam(
         list(loss.actor_network_params.values(True, True)), lr=spec.algo.actor_lr, fused=fused
@@ -109,8 +133,7 @@ def build_components(spec: RunSpec) -> Components:
     )
     replay = ReplayBuffer(
         storage=LazyTensorStorage(spec.algo.buffer_size, device=spec.device),
-        sampler=RandomSampler(),
-        batch_size=spec.algo.batch_size,
+        sampler=RandomSampler(),  # batch size given per call (DDPGUpdater._samples)
     )
     return Components(
         env=env,
@@ -120,6 +143,7 @@ def build_components(spec: RunSpec) -> Components:
         exploration=exploration,
         action_check=check,
         policy=policy,
+        eval_policy=TensorDictSequential(actor, FiniteActionCheck()),
         loss=loss,
         target_updater=updater,
         actor_optim=actor_optim,
@@ -128,6 +152,27 @@ def build_components(spec: RunSpec) -> Components:
         uses_descriptors=spec.algo.name == "ddpg_ad",
         frames_per_episode=frames,
         batch_size=spec.algo.batch_size,
+        device=spec.device,
+    )
+
+
+def make_collector(parts: Components, episodes: int, random_episodes: int = 0) -> Collector:
+    """A ``Collector`` whose every batch is one whole episode of each env.
+
+    ``random_episodes``: leading episodes with uniform random actions (warm-up). Each batch
+    starts with a reset (``reset_at_each_iter``), so a caller may re-seed the env between
+    batches to fix the next episode's initial condition.
+    """
+    frames = parts.frames_per_episode
+    return Collector(
+        parts.env,
+        parts.policy,
+        frames_per_batch=frames,
+        total_frames=episodes * frames,
+        init_random_frames=random_episodes * frames or None,
+        reset_at_each_iter=True,
+        device=parts.device,
+        auto_register_policy_transforms=False,  # InitTracker is added by build_env for OU
     )
 
 

@@ -2,9 +2,10 @@
 
 Every file a reader may look at while the run is alive is written so that a kill at any
 instant leaves either the old or the new content, never a torn file: ``status.json``,
-``config.yaml``, checkpoints and replay chunks go through a temp file in the same folder,
-``fsync`` and ``os.replace``; ``metrics.csv`` is appended one complete line at a time and
-flushed, and on resume it is rewritten (atomically) to the checkpointed episode.
+``config.yaml``, checkpoints and replay chunks go through a temp file in the same folder and
+``os.replace`` (checkpoints and replay chunks are fsynced first, so they also survive an OS
+crash); ``metrics.csv`` is appended one complete line at a time and flushed, and on resume
+it is rewritten (atomically) to the checkpointed episode, which drops a torn last line.
 """
 
 from __future__ import annotations
@@ -33,13 +34,18 @@ METRICS_HEADER = (
 STATES = ("running", "completed", "failed")
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through ``<path>.tmp`` + fsync + ``os.replace``."""
+def atomic_write_bytes(path: Path, data: bytes, durable: bool = True) -> None:
+    """Write ``data`` to ``path`` through ``<path>.tmp`` + ``os.replace``.
+
+    ``durable`` also fsyncs the temp file first, so the new content survives an OS crash,
+    not just a killed process (used for checkpoints and replay chunks, which resume needs).
+    """
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
         f.write(data)
         f.flush()
-        os.fsync(f.fileno())
+        if durable:
+            os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -88,7 +94,7 @@ class RunFolder:
         if state not in STATES:
             raise ValueError(f"status state={state!r} is not one of {STATES}")
         doc = {"state": state, "episode": episode, "total_episodes": total, "message": message}
-        atomic_write_bytes(self.status, (json.dumps(doc, indent=1) + "\n").encode())
+        atomic_write_bytes(self.status, (json.dumps(doc, indent=1) + "\n").encode(), durable=False)
 
     def read_status(self) -> dict[str, Any] | None:
         try:
@@ -120,7 +126,7 @@ class RunFolder:
         atomic_write_bytes(self.metrics, out.getvalue().encode())
 
     def append_metrics(self, row: Mapping[str, float | int | None]) -> None:
-        """Append one episode's row (header first if the file is new); flushed + fsynced."""
+        """Append one episode's row (header first if the file is new), flushed."""
         unknown = set(row) - set(METRICS_HEADER)
         if unknown:
             raise ValueError(f"unknown metrics columns {sorted(unknown)}")
@@ -131,4 +137,3 @@ class RunFolder:
                 f.write(",".join(METRICS_HEADER) + "\n")
             f.write(line)
             f.flush()
-            os.fsync(f.fileno())

@@ -15,6 +15,10 @@ replay itself is journaled per episode (:class:`~pdrl.train.checkpoint.ReplayJou
 restarted run therefore continues bit for bit as if never stopped (CPU), whatever the
 checkpoint interval: episodes after the last checkpoint are simply recomputed, and
 ``metrics.csv`` is first cut back to the checkpointed episode (no duplicates, no gaps).
+On CUDA the same holds only up to floating-point non-determinism (cuBLAS/cuDNN reduction
+order, atomics): same-seed runs start identically and then drift apart at round-off level, so
+curves agree statistically, not bit for bit. Changing ``num_threads`` between a run and its
+resume can do the same on CPU.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
+from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
@@ -35,7 +40,13 @@ from pdrl.agents.factory import DESCRIPTOR_KEY
 from pdrl.agents.io import actor_payload
 from pdrl.config import ConfigError, RunSpec
 from pdrl.train.checkpoint import FORMAT, ReplayJournal, load_checkpoint, save_checkpoint
-from pdrl.train.components import REPLAY_KEYS, Components, DDPGUpdater, build_components
+from pdrl.train.components import (
+    REPLAY_KEYS,
+    Components,
+    DDPGUpdater,
+    build_components,
+    make_collector,
+)
 from pdrl.train.evaluate import evaluate
 from pdrl.train.guards import Divergence, StopFlag, check_batch
 from pdrl.train.loggers import make_logger
@@ -128,33 +139,20 @@ class Trainer:
             "replay_chunks": episode,
         }
 
-    def _restore(self, state: dict, upd: DDPGUpdater, journal: ReplayJournal) -> None:
+    def _restore(self, state: dict, upd: DDPGUpdater, journal: ReplayJournal | None) -> None:
+        """Load ``state`` into the live objects; ``journal=None`` skips the replay (not needed
+        when no episode is left to train)."""
         p = self.parts
         p.loss.load_state_dict(state["loss"])
         p.actor_optim.load_state_dict(state["actor_optim"])
         p.critic_optim.load_state_dict(state["critic_optim"])
         p.exploration.load_state_dict(state["exploration"])
-        for chunk in journal.read(state["replay_chunks"]):
+        for chunk in journal.read(state["replay_chunks"]) if journal else ():
             p.replay.extend(chunk.to(self.spec.device))
         upd.updates = state["updates"]
         torch.set_rng_state(state["torch_rng"])
         if state.get("cuda_rng") and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(state["cuda_rng"])
-
-    def _collector(self, start: int) -> Collector:
-        spec, p = self.spec, self.parts
-        frames = p.frames_per_episode
-        warm_left = max(0, spec.algo.warmup_episodes - start) * frames
-        return Collector(
-            p.env,
-            p.policy,
-            frames_per_batch=frames,
-            total_frames=(spec.train.episodes - start) * frames,
-            init_random_frames=warm_left or None,
-            reset_at_each_iter=True,  # after the per-episode re-seed (see module docstring)
-            device=spec.device,
-            auto_register_policy_transforms=False,  # InitTracker is added by build_env for OU
-        )
 
     # ---------------------------------------------------------------- main loop
     def run(self) -> TrainResult:
@@ -167,6 +165,7 @@ class Trainer:
         if status and status.get("state") == "completed" and status.get("episode") == total:
             msg = f"run {folder.root} is already complete ({total}/{total} episodes)"
             print(msg)
+            ReplayJournal(folder).remove()  # in case a kill came between status and cleanup
             return TrainResult(folder.root, "completed", total, total, msg, 0)
         atomic_write_bytes(folder.config, yaml.safe_dump(self.config, sort_keys=False).encode())
 
@@ -176,9 +175,10 @@ class Trainer:
         journal = ReplayJournal(folder)
         state, path = load_checkpoint(folder)
         start = state["episode"] if state else 0
-        collector = self._collector(start) if start < total else None
+        warm_left = max(0, spec.algo.warmup_episodes - start)
+        collector = make_collector(p, total - start, warm_left) if start < total else None
         if state:
-            self._restore(state, upd, journal)
+            self._restore(state, upd, journal if start < total else None)
             folder.truncate_metrics(start)
             steps, wall0 = state["env_steps"], state["wall_time_s"]
             note = f"resumed from {path.name} at episode {start}"
@@ -238,67 +238,37 @@ class Trainer:
         with StopFlag() as stop, bar:
             for n in range(start + 1, total + 1):
                 t0 = time.perf_counter()
-                p.action_check.start_episode(n)
-                p.env.set_seed(episode_seed(spec.seed, n))
-                try:
-                    batch = next(iterator)
-                except FloatingPointError as err:
-                    if isinstance(err, Divergence):
-                        raise
-                    raise Divergence(f"at episode {n}, step {p.action_check.step}: {err}") from err
-                check_batch(batch, n)
+                batch = self._collect(iterator, n)
                 t_collect = time.perf_counter() - t0
-                flat = batch.reshape(-1).select(*REPLAY_KEYS)
-                if upd.descriptors is None and p.uses_descriptors:
-                    desc = batch.get(DESCRIPTOR_KEY)
-                    upd.descriptors = desc.reshape(-1, *desc.shape[-2:])[0].clone()
-                journal.write(n, flat.cpu())
-                p.replay.extend(flat)
-                steps += flat.numel()
+                self._store(batch, n, journal, upd)
+                steps += batch.numel()
                 learn = n > spec.algo.warmup_episodes
                 sigma = noise_sigma(p.exploration) if learn else None
-                critic_loss = actor_loss = None
                 t1 = time.perf_counter()
-                if learn:
-                    p.exploration.step(frames)
-                    critic_loss, actor_loss = upd.update(n_updates, n)
+                critic_loss, actor_loss = self._learn(upd, n, n_updates) if learn else (None, None)
                 t_update = time.perf_counter() - t1
-                eval_reward = None
-                if spec.train.eval_every and (n % spec.train.eval_every == 0 or n == total):
-                    eval_reward = evaluate(p.eval_env, p.actor, spec.train.eval_seed)
-                mean_reward = float(batch.get(("next", "reward")).mean())
-                wall = wall0 + time.perf_counter() - session
-                folder.append_metrics(
-                    {
-                        "episode": n,
-                        "env_steps": steps,
-                        "mean_reward": mean_reward,
-                        "eval_mean_reward": eval_reward,
-                        "critic_loss": critic_loss,
-                        "actor_loss": actor_loss,
-                        "noise_sigma": sigma,
-                        "wall_time_s": wall,
-                    }
-                )
-                self._done = n
-                scalars = {
-                    "mean_reward": mean_reward,
-                    "env_steps_per_s": frames / max(t_collect, 1e-9),
-                    "updates_per_s": (n_updates / max(t_update, 1e-9)) if learn else 0.0,
+                row = {
+                    "episode": n,
+                    "env_steps": steps,
+                    "mean_reward": float(batch.get(("next", "reward")).mean()),
+                    "eval_mean_reward": self._maybe_evaluate(n),
+                    "critic_loss": critic_loss,
+                    "actor_loss": actor_loss,
+                    "noise_sigma": sigma,
+                    "wall_time_s": wall0 + time.perf_counter() - session,
                 }
-                for name, value in (
-                    ("eval_mean_reward", eval_reward),
-                    ("critic_loss", critic_loss),
-                    ("actor_loss", actor_loss),
-                    ("noise_sigma", sigma),
-                ):
-                    if value is not None:
-                        scalars[name] = value
+                folder.append_metrics(row)
+                self._done = n
+                scalars = {k: v for k, v in row.items() if v is not None and k != "episode"}
+                scalars["env_steps_per_s"] = frames / max(t_collect, 1e-9)
+                if learn:
+                    scalars["updates_per_s"] = n_updates / max(t_update, 1e-9)
                 logger.log(scalars, step=n)
-                bar.set_postfix(mean_reward=f"{mean_reward:.4g}", refresh=False)
+                bar.set_postfix(mean_reward=f"{row['mean_reward']:.4g}", refresh=False)
                 bar.update(1)
                 if n % spec.train.checkpoint_every == 0 or n == total or stop.requested:
-                    save_checkpoint(folder, self._checkpoint_state(n, steps, wall, upd))
+                    state = self._checkpoint_state(n, steps, row["wall_time_s"], upd)
+                    save_checkpoint(folder, state)
                 if stop.requested and n < total:
                     msg = f"stopped by {stop.name} after episode {n}; rerun the command to resume"
                     folder.write_status("running", n, total, msg)
@@ -306,6 +276,48 @@ class Trainer:
                     return TrainResult(folder.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
                 folder.write_status("running", n, total, "")
         return self._finish(total)
+
+    # ---------------------------------------------------------------- one episode
+    def _collect(self, iterator, n: int) -> TensorDictBase:
+        """Episode ``n`` from the collector (env re-seeded first), checked for non-finites."""
+        p = self.parts
+        p.action_check.start_episode(n)
+        p.env.set_seed(episode_seed(self.spec.seed, n))
+        try:
+            batch = next(iterator)
+        except FloatingPointError as err:
+            if isinstance(err, Divergence):
+                raise
+            raise Divergence(f"at episode {n}, step {p.action_check.step}: {err}") from err
+        check_batch(batch, n)
+        return batch
+
+    def _store(self, batch: TensorDictBase, n: int, journal: ReplayJournal, upd) -> None:
+        """Journal episode ``n``'s transitions, then add them to the replay buffer."""
+        p = self.parts
+        flat = batch.reshape(-1).select(*REPLAY_KEYS)
+        if upd.descriptors is None and p.uses_descriptors:
+            desc = batch.get(DESCRIPTOR_KEY)
+            upd.descriptors = desc.reshape(-1, *desc.shape[-2:])[0].clone()
+        journal.write(n, flat.cpu())
+        p.replay.extend(flat)
+
+    def _learn(self, upd: DDPGUpdater, n: int, n_updates: int) -> tuple[float, float]:
+        """Anneal the noise by one episode and run the episode's gradient updates."""
+        self.parts.exploration.step(self.parts.frames_per_episode)
+        return upd.update(n_updates, n)
+
+    def _maybe_evaluate(self, n: int) -> float | None:
+        """Deterministic evaluation every ``eval_every`` episodes and after the last one."""
+        spec, p = self.spec, self.parts
+        every = spec.train.eval_every
+        if not every or (n % every and n != spec.train.episodes):
+            return None
+        p.eval_policy[-1].start_episode(n)
+        try:
+            return evaluate(p.eval_env, p.eval_policy, spec.train.eval_seed)
+        except FloatingPointError as err:
+            raise Divergence(f"in the evaluation after episode {n}: {err}") from err
 
     def _finish(self, total: int) -> TrainResult:
         spec, folder, p = self.spec, self.folder, self.parts
@@ -315,7 +327,7 @@ class Trainer:
             p.actor, spec.algo.name, field_shape, p.env.action_spec, spec.model, descriptor_dim
         )
         atomic_torch_save(payload, folder.actor)
-        ReplayJournal(folder).remove()
         msg = f"completed {total} episodes"
         folder.write_status("completed", total, total, msg)
+        ReplayJournal(folder).remove()
         return TrainResult(folder.root, "completed", total, total, msg, 0)

@@ -171,6 +171,48 @@ def test_bad_inputs_raise():
         env.step(TensorDict({"action": torch.full((2, 25), float("nan"))}, batch_size=[2]))
 
 
+@pytest.mark.parametrize(("name", "k"), SMALL)
+def test_bad_solver_and_adapter_choices_raise(name, k):
+    """The env names its own keys (not the solver's ``method``) and lists what is allowed."""
+    with pytest.raises(
+        ValueError, match=r"solver_method must be one of \('exponential', 'euler'\), got 'rk4'"
+    ):
+        make_env(name, k, solver_method="rk4")
+    with pytest.raises(ValueError, match=r"solver_method must be one of .*, got None"):
+        make_env(name, k, solver_method=None)
+    with pytest.raises(
+        ValueError, match=r"adapter must be one of \('partition', 'gaussian'\), got 'spline'"
+    ):
+        make_env(name, k, adapter="spline")
+
+
+@pytest.mark.parametrize(
+    ("name", "k", "overrides"),
+    [
+        ("heat_invader", 25, {}),  # exponential: advection sub-steps of the fan flow
+        ("heat_invader", 25, {"solver_method": "euler"}),
+        ("pde_model", 36, {"solver_method": "euler"}),  # diffusion sub-steps
+    ],
+)
+def test_too_large_dt_fails_at_construction(name, k, overrides):
+    with pytest.raises(ValueError, match=r"env step dt=10000\.0 .*sub-steps") as err:
+        make_env(name, k, dt=1e4, **overrides)
+    assert "solver_method=" in str(err.value)
+    assert isinstance(err.value.__cause__, ValueError)  # the solver's own message is kept
+
+
+def test_exponential_pde_model_takes_any_dt():
+    """No flow, so the exponential method integrates any dt exactly in one step; a huge dt
+    relaxes the field to the steady state of the constant source: -alpha lap T = S."""
+    env = make_env("pde_model", 16, num_envs=1, seed=0, dt=1e4, action_cost=0.0)
+    env.reset()
+    u = torch.zeros(1, 16)
+    first = env.step(TensorDict({"action": u}, batch_size=[1]))["next", "observation"]
+    second = env.step(TensorDict({"action": u}, batch_size=[1]))["next", "observation"]
+    torch.testing.assert_close(first, second, rtol=1e-4, atol=1e-6)
+    assert env.solver.substeps == 1
+
+
 def test_classes_exported():
     assert isinstance(make_env("pde_model", 36), PDEModelEnv)
     assert isinstance(make_env("heat_invader", 25), HeatInvaderEnv)

@@ -3,11 +3,12 @@
 import imageio.v3 as iio
 import numpy as np
 import torch
+from tensordict import TensorDict
 
 from pdrl.baselines import proportional
 from pdrl.envs import make_env
 from pdrl.envs.actuators import layout_for
-from pdrl.render import partition_edges, render_frame, write_episode
+from pdrl.render import colour_limit, nice_ceil, partition_edges, render_frame, write_episode
 
 
 def test_partition_edges_are_the_region_boundaries():
@@ -33,3 +34,25 @@ def test_write_episode_gif(tmp_path):
     assert frames.shape[0] == 4 and frames.shape[-1] in (3, 4)
     assert not np.array_equal(frames[0], frames[-1])
     assert torch.isfinite(env.field).all()
+
+
+def test_nice_ceil():
+    for x, expected in [(1.5, 1.5), (1.50058, 2.0), (0.07, 0.08), (8.4, 10.0), (3.0, 3.0)]:
+        assert np.isclose(nice_ceil(x), expected), (x, nice_ceil(x))
+
+
+def test_colour_limit_fits_the_field_and_shows_the_threshold():
+    """The symmetric range covers the hottest cell (no clipping at |T| = 1 near invaders) and
+    keeps the comfort band |T| <= T* inside the middle half of the colour bar."""
+    env = make_env("heat_invader", 25, num_envs=1, seed=0)
+    env.reset()
+    assert colour_limit(env, env.field.numpy()) == 2 * env.comfort_threshold  # T = 0: the floor
+    with torch.no_grad():
+        for _ in range(40):  # no cooling: the invaders heat the room well above 1
+            env.step(TensorDict({"action": torch.zeros(1, 25)}, batch_size=[1]))
+    hottest = float(env.field.abs().max())
+    assert hottest > 2.0
+    assert hottest <= colour_limit(env, env.field.numpy()) <= 1.5 * hottest
+    pde = make_env("pde_model", 36, num_envs=1, seed=0)
+    pde.reset()
+    assert float(pde.field.abs().max()) <= colour_limit(pde, pde.field.numpy())

@@ -40,6 +40,6 @@ def _fipy(dt: float) -> np.ndarray:
 def test_matches_fipy_within_two_percent() -> None:
     ours = {dt: _pdrl(dt) for dt in (0.02, 0.01)}
     diff = {dt: np.linalg.norm(_fipy(dt) - ours[dt]) / np.linalg.norm(ours[dt]) for dt in ours}
-    assert diff[0.01] <= 0.02, diff  # measured 0.46 %
+    assert diff[0.01] <= 0.02, diff  # measured 0.35 %
     assert 1.7 <= diff[0.02] / diff[0.01] <= 2.3, diff  # FiPy's O(dt) error: halves with dt
     assert np.linalg.norm(ours[0.01]) > 1.0  # the invader has heated the room (not a 0 == 0 test)

@@ -4,10 +4,12 @@ import math
 
 import pytest
 import torch
-from conftest import F64, mode, observed_order, random_wall_tangent_flow, smooth_field
+from pde_helpers import F64, mode, observed_order, random_wall_tangent_flow, smooth_field
 
 from pdrl.pde import Grid, circulation_velocity, laplacian, upwind_advection_rhs
 from pdrl.pde.spectral import laplacian_eigenbasis_1d
+from pdrl.pde.stencil import apply_stencil, stencil_support
+from pdrl.pde.velocity import advection_stencil
 
 BCS = ["dirichlet", "neumann"]
 
@@ -79,3 +81,18 @@ def test_laplacian_is_second_order_consistent_in_the_interior() -> None:
         sizes.append(1 / n)
         errors.append(float(error.abs().max()))
     assert 1.9 <= observed_order(sizes, errors) <= 2.1, errors
+
+
+@pytest.mark.parametrize("flow", ["circulation", "random"])
+def test_stencil_support_skips_only_zero_coefficients(flow: str) -> None:
+    grid = Grid(13, 11)
+    vel = (
+        circulation_velocity(grid, 0.5, dtype=F64)
+        if flow == "circulation"
+        else random_wall_tangent_flow(grid, seed=5)
+    )
+    coeffs = advection_stencil(vel, grid)
+    T = smooth_field(grid, 3, (2,))
+    full = apply_stencil(T, coeffs)
+    assert torch.equal(apply_stencil(T, coeffs, support=stencil_support(coeffs)), full)
+    assert torch.equal(full, upwind_advection_rhs(T, vel, grid))

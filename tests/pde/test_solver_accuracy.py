@@ -4,7 +4,7 @@ import math
 
 import pytest
 import torch
-from conftest import F64, mode, observed_order, rel_l2, smooth_field
+from pde_helpers import F64, mode, observed_order, rel_l2, smooth_field
 
 from pdrl.pde import (
     ConvectionDiffusionSolver,

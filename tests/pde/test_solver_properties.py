@@ -2,8 +2,9 @@
 
 import pytest
 import torch
-from conftest import F64, random_wall_tangent_flow, rel_l2, smooth_field
+from pde_helpers import F64, random_wall_tangent_flow, rel_l2, smooth_field
 
+import pdrl.pde.solver as solver_module
 from pdrl.pde import ConvectionDiffusionSolver, Grid, circulation_velocity
 
 METHODS = ["exponential", "euler"]
@@ -29,7 +30,7 @@ def test_insulated_room_conserves_heat_over_1000_steps(method: str, flow: str) -
         if step == 9:
             assert float((T[0] - T[1]).abs().max()) > 1e-2  # the flow does act
     drift = (T.sum(dim=(-2, -1)) - heat0).abs().max() / abs(heat0)
-    assert float(drift) <= 1e-6  # measured ~1e-14
+    assert float(drift) <= 1e-6  # measured 2e-14 (exponential), 3e-13 (euler)
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -63,6 +64,27 @@ def test_batch_elements_are_independent(method: str) -> None:
         for j in range(3):
             alone = solver(T[i, j], source[i, j], fan[i, j])
             assert torch.allclose(batched[i, j], alone, rtol=0, atol=1e-13)
+
+
+def test_cpu_chunks_equal_the_whole_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The exponential method steps the batch in cache-sized chunks: boundaries change nothing."""
+    grid = Grid(12, 10)
+    vel = circulation_velocity(grid, 0.5, dtype=F64)
+    solver = ConvectionDiffusionSolver(grid, 0.01, 0.1, "neumann", vel, dtype=F64)
+    T, source = smooth_field(grid, 8, (5,)), smooth_field(grid, 9, (5,))
+    fan = torch.tensor([1.0, 0.0, 0.5, 1.0, 1.0], dtype=F64)
+    cases = [(source, fan), (source[0], fan), (source, None), (None, fan)]
+    whole = [solver(T, s, f) for s, f in cases]
+    two_envs = -(-2 * grid.nx * grid.ny * T.element_size() // torch.get_num_threads())  # ceil
+    monkeypatch.setattr(solver_module, "CPU_CHUNK_BYTES", two_envs)  # chunks of 2, 2, 1 envs
+    chunks = []
+    step_chunk = solver._step_chunk
+    monkeypatch.setattr(
+        solver, "_step_chunk", lambda T, *a: chunks.append(len(T)) or step_chunk(T, *a)
+    )
+    for (s, f), expected in zip(cases, whole, strict=True):
+        assert torch.allclose(solver(T, s, f), expected, rtol=0, atol=1e-14)
+    assert chunks == [2, 2, 1] * len(cases)
 
 
 @pytest.mark.parametrize("method", METHODS)

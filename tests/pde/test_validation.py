@@ -91,3 +91,26 @@ def test_non_finite_fields_name_the_argument() -> None:
     huge = torch.full((6, 8), 3.3e38)
     with pytest.raises(FloatingPointError, match=r"^T_next .*from finite T and source"):
         solver(huge, huge)
+
+
+@pytest.mark.parametrize("method", ["exponential", "euler"])
+def test_max_substeps_caps_the_cfl_sub_steps_and_names_the_largest_dt(method: str) -> None:
+    vel = circulation_velocity(GRID, 0.5)
+    assert make(velocity=vel, method=method).substeps <= 10_000  # the default is generous
+    with pytest.raises(ValueError, match=r"dt=5\.0 would need (\d+) sub-steps") as info:
+        make(velocity=vel, method=method, dt=5.0, max_substeps=6)
+    message = str(info.value)
+    needed = int(message.split(" would need ")[1].split()[0])
+    assert needed > 6 and "max_substeps=6" in message
+    largest = float(message.split("the largest allowed dt is ")[1].split()[0])
+    assert make(velocity=vel, method=method, dt=largest, max_substeps=6).substeps <= 6
+    with pytest.raises(ValueError, match=r"would need \d+ sub-steps"):
+        make(velocity=vel, method=method, dt=1.01 * largest, max_substeps=6)
+
+
+def test_max_substeps_argument() -> None:
+    # exact diffusion needs no sub-steps, whatever dt
+    assert make(dt=1e6, max_substeps=1).substeps == 1
+    for bad in (0, 2.5, True, "10"):
+        with pytest.raises(ValueError, match=r"max_substeps must be an int >= 1, got"):
+            make(max_substeps=bad)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import pytest
 import torch
@@ -138,3 +139,12 @@ def test_unwritable_run_folder_is_reported_before_training(tmp_path):
     with pytest.raises(OSError, match=f"run folder {blocker / 'run'} is not writable"):
         train(blocker / "run")
     assert not RunFolder(blocker / "run").metrics.exists()
+
+
+def test_wandb_logger_runs_with_wandb_disabled(tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_MODE", "disabled")  # never touches the network or the disk
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message="wandb failed")  # wandb really ran
+        result = train(tmp_path, "logger=wandb")
+    assert result.state == "completed"
+    assert not (tmp_path / "logs").exists()

@@ -23,7 +23,7 @@ def test_critic_loss_falls_on_a_fixed_replay_batch(algo):
     with torch.no_grad():
         rollout = parts.env.rollout(spec.horizon, parts.policy, break_when_any_done=False)
     parts.replay.extend(rollout.reshape(-1).select(*REPLAY_KEYS, "action_descriptors"))
-    batch = parts.replay.sample()
+    batch = parts.replay.sample(batch_size=64)
     batch["next", "action_descriptors"] = batch["action_descriptors"]
     losses = []
     for _ in range(150):

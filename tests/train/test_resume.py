@@ -83,6 +83,10 @@ def _kill_between_renames(episode: int):
     return save
 
 
+def _kill_saving_actor(obj, path):
+    raise Kill  # the last checkpoint is written; status is not "completed" yet
+
+
 def _kill_in_journal(episode: int):
     original = ckpt_mod.ReplayJournal.write
 
@@ -119,6 +123,12 @@ KILLS = {
         "save_checkpoint",
         _kill_between_renames(2),
         "checkpoint.prev.pt at 1",
+    ),
+    "after-final-checkpoint": (
+        trainer_mod,
+        "atomic_torch_save",
+        _kill_saving_actor,
+        f"checkpoint.pt at {EPISODES}",
     ),
     "during-replay-journal-write": (
         ckpt_mod.ReplayJournal,
@@ -162,7 +172,7 @@ def test_corrupt_checkpoint_falls_back_to_the_previous_one(
     _assert_same_run(tmp_path, reference)
 
 
-def test_sparse_checkpoints_recompute_the_lost_episodes_exactly(tmp_path, monkeypatch):
+def test_sparse_checkpoints_recompute_the_lost_episodes_exactly(tmp_path, monkeypatch, capsys):
     ref = tmp_path / "ref"
     train(ref, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
     run = tmp_path / "run"
@@ -171,7 +181,9 @@ def test_sparse_checkpoints_recompute_the_lost_episodes_exactly(tmp_path, monkey
         with pytest.raises(Kill):
             train(run, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
     assert len(read_metrics(run)) == 5  # episodes 4-5 are after the last checkpoint (3)
+    capsys.readouterr()
     train(run, f"train.episodes={EPISODES}", "train.checkpoint_every=3")
+    assert "resumed from checkpoint.pt at episode 3" in capsys.readouterr().out
     _assert_same_run(run, ref)
 
 

@@ -1,4 +1,4 @@
-"""Helpers shared by the PDE verification tests."""
+"""Helpers shared by the PDE verification tests (a plain module, not a conftest)."""
 
 import math
 

@@ -1,0 +1,165 @@
+"""Training throughput of the three algorithms at the paper's action dimensions.
+
+    python benchmarks/bench_train.py            # all paper dims, 3 x 100 updates each
+    python benchmarks/bench_train.py --quick    # k = 36 and 256 (PDE Model), 200 (Heat Invader)
+
+For each env x k x algo it builds the real pipeline from the Hydra config (the same
+``build_components`` / ``make_collector`` / ``DDPGUpdater`` as ``python -m pdrl.run``), and
+prints env-steps/s of the collector (policy + noise + env step), updates/s, the per-update
+time breakdown (replay sample, loss+backward, optimiser, target update), and the implied
+wall time of one paper-length run (200 episodes x 50 steps, one update per step, plus
+collection; evaluation and checkpoints add ~2-5 %). Times are the best of 3 repeats
+(robust to other load on a shared machine), on ``--threads`` torch threads (default 1).
+
+Checks in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
+* ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder) <= 1.5 x ``ddpg``'s;
+* ``ddpg_sep``'s ensemble heads (forward + backward, batch 64, k=256) >= 10 x faster than a
+  Python loop over ``k`` separate ``nn.Sequential`` heads with the same weights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from pdrl.agents import SharedInputEnsemble
+from pdrl.config import validate_config
+from pdrl.train.components import (
+    REPLAY_KEYS,
+    DDPGUpdater,
+    build_components,
+    make_collector,
+)
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+PAPER = [("pde_model", k) for k in (36, 100, 256)] + [
+    ("heat_invader", k) for k in (25, 50, 100, 200)
+]
+QUICK = [("pde_model", 36), ("pde_model", 256), ("heat_invader", 200)]
+ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
+PHASES = ("sample", "loss_backward", "optimizer", "target_update")
+PAPER_FRAMES = 200 * 50
+
+
+def _spec(env: str, k: int, algo: str):
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=[f"env={env}", f"action_dim={k}", f"algo={algo}"])
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg["logger"] = {"name": "none"}
+    return validate_config(cfg)
+
+
+def measure(env: str, k: int, algo: str, updates: int) -> dict[str, float]:
+    """Seconds per collected env step and per update (+ phases), best of 3 repeats."""
+    torch.manual_seed(0)
+    spec = _spec(env, k, algo)
+    parts = build_components(spec)
+    collector = make_collector(parts, episodes=5, random_episodes=1)
+    batches = iter(collector)
+    batch = next(batches)  # warm-up episode (random actions) fills the replay
+    parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
+    step_s = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        batch = next(batches)
+        step_s.append((time.perf_counter() - t0) / batch.numel())
+        parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
+    collector.shutdown()
+    desc = batch.get("action_descriptors").reshape(-1, k, 2)[0]
+    upd = DDPGUpdater(parts, descriptors=desc)
+    upd.update(16, episode=1)  # warm-up
+    best: dict[str, float] | None = None
+    for _ in range(3):
+        upd.timings.clear()
+        t0 = time.perf_counter()
+        upd.update(updates, episode=1)
+        total = (time.perf_counter() - t0) / updates
+        if best is None or total < best["update"]:
+            best = {"update": total, **{p: upd.timings[p] / updates for p in PHASES}}
+    return {"step": min(step_s), **best}
+
+
+def ensemble_vs_loop(k: int = 256, h: int = 128, m: int = 8, batch: int = 64) -> float:
+    """Speed-up of :class:`SharedInputEnsemble` over a Python loop of ``k`` heads (fwd+bwd)."""
+    torch.manual_seed(0)
+    ens = SharedInputEnsemble(h, m, k)
+    heads = torch.nn.ModuleList(ens.member(i) for i in range(k))
+    x = torch.randn(batch, h, requires_grad=True)
+
+    def run_ens() -> None:
+        ens(x).sum().backward()
+
+    def run_loop() -> None:
+        torch.cat([head(x) for head in heads], dim=-1).sum().backward()
+
+    def best(fn, n: int = 20) -> float:
+        fn()
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            times.append((time.perf_counter() - t0) / n)
+        return min(times)
+
+    return best(run_loop) / best(run_ens)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="3 settings, 40 updates each")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    settings, updates = (QUICK, 40) if args.quick else (PAPER, 100)
+    print(f"torch threads: {torch.get_num_threads()}; times: best of 3 x {updates} updates")
+    header = (
+        f"{'env':13s} {'k':>4s} {'algo':9s} {'steps/s':>8s} {'upd/s':>7s} {'ms/upd':>7s} "
+        f"{'collect':>8s} {'sample':>7s} {'loss+bw':>8s} {'optim':>6s} {'target':>7s} "
+        f"{'200ep s':>8s}"
+    )
+    print(header)
+    print("-" * len(header))
+    results = {}
+    for env, k in settings:
+        for algo in ALGOS:
+            r = results[(env, k, algo)] = measure(env, k, algo, updates)
+            ms = {p: 1e3 * r[p] for p in ("step", "update", *PHASES)}
+            print(
+                f"{env:13s} {k:4d} {algo:9s} {1 / r['step']:8.0f} {1 / r['update']:7.0f} "
+                f"{ms['update']:7.2f} {ms['step']:8.2f} {ms['sample']:7.2f} "
+                f"{ms['loss_backward']:8.2f} {ms['optimizer']:6.2f} {ms['target_update']:7.2f} "
+                f"{PAPER_FRAMES * (r['step'] + r['update']):8.0f}"
+            )
+    print("(collect = ms per env step incl. policy and noise; sample..target = ms per update)")
+    ok = True
+    ratio = results[("heat_invader", 200, "ddpg_ad")]["update"]
+    ratio /= results[("heat_invader", 200, "ddpg")]["update"]
+    passed = ratio <= 1.5
+    ok &= passed
+    print(
+        f"ddpg_ad / ddpg per update, heat_invader k=200: {ratio:.2f}x (<= 1.5x) "
+        f"{'PASS' if passed else 'FAIL'}"
+    )
+    if ("pde_model", 256, "ddpg") in results:
+        r256 = results[("pde_model", 256, "ddpg_ad")]["update"]
+        r256 /= results[("pde_model", 256, "ddpg")]["update"]
+        print(f"ddpg_ad / ddpg per update, pde_model k=256:    {r256:.2f}x (for reference)")
+    speedup = ensemble_vs_loop()
+    passed = speedup >= 10
+    ok &= passed
+    print(
+        f"ddpg_sep ensemble vs Python loop of 256 heads (fwd+bwd, batch 64): {speedup:.1f}x "
+        f"faster (>= 10x) {'PASS' if passed else 'FAIL'}"
+    )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
