@@ -49,11 +49,8 @@ class NullEnv(EnvBase):
 
     def _pack(self) -> TensorDict:
         done = ~self._not_done if self._t >= self._horizon else self._not_done
-        return TensorDict(
-            {**self._sample, "done": done, "terminated": self._not_done, "truncated": done},
-            batch_size=self.batch_size,
-            device=self.device,
-        )
+        out = {**self._sample, "done": done, "terminated": self._not_done, "truncated": done}
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
         if self._physics is not None:
@@ -127,8 +124,8 @@ def bench(
         state = env.solver(state, source, fan)
 
     sample = env.step(env.reset().set("action", action))["next"]
-    fns = [bare_step, _collector_step(env, action)]
-    fns += [_collector_step(NullEnv(env, sample, physics), action) for physics in (None, solver_step)]
+    null, ideal = NullEnv(env, sample), NullEnv(env, sample, physics=solver_step)
+    fns = [bare_step, *(_collector_step(e, action) for e in (env, null, ideal))]
     return _rates(fns, steps, num_envs, env.device, repeats)
 
 

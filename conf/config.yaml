@@ -12,6 +12,7 @@ action_dim: 36          # k: pde_model d*d (36, 100, 256); heat_invader 25, 50, 
 seed: 0                 # seeds networks, noise, replay sampling and the training episodes
 device: cpu             # cpu | cuda | cuda:N | mps
 num_threads: 1          # torch intra-op threads for this run (null = torch's default)
+plot: true              # write <run dir>/learning_curve.png after training
 
 model:                  # (ours) shared by the three actors and the critic (paper sec. 7)
   encoder: auto         # auto (mlp for <= 32x32 fields, else cnn) | mlp | cnn

@@ -82,6 +82,7 @@ class RunSpec:
     train: TrainSpec
     logger: dict[str, Any] = field(default_factory=dict)
     horizon: int = 50
+    plot: bool = True  # pdrl.run plots the learning curve after training
 
 
 _MISSING = object()
@@ -248,6 +249,7 @@ def _logger(r: _Reader) -> dict[str, Any]:
         out["project"] = r.str("logger.project")
         out["group"] = r.str("logger.group")
         out["entity"] = r.str("logger.entity", default=None, optional=True)
+        out["job_type"] = r.str("logger.job_type", default=None, optional=True)
         tags = r.raw("logger.tags", default=[])
         if not isinstance(tags, list | tuple) or not all(isinstance(t, str) for t in tags):
             raise ConfigError(f"logger.tags={tags!r} is invalid: expected a list of strings")
@@ -309,6 +311,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
             f"train.episodes={episodes}, else no episode trains"
         )
     logger = _logger(r)
+    plot = r.bool("plot", default=True)
     env_name, constants, horizon = _env(r, action_dim)
     unknown = r.unknown_keys(skip=("hydra",))
     if unknown:
@@ -328,4 +331,5 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         train=train,
         logger=logger,
         horizon=horizon,
+        plot=plot,
     )

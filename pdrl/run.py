@@ -2,27 +2,35 @@
 
 Composes the Hydra config, validates it (:mod:`pdrl.config`), trains into the Hydra job dir
 (``runs/<env>/k<action_dim>/<algo>/seed<seed>``: rerunning the same command resumes or, for a
-finished run, says so), then plots the run's learning curve. Exit status (single run): 0 done,
-1 diverged, 2 bad config or unwritable run folder, 143 stopped by SIGTERM (resumable).
-In a multirun (``-m``) a diverged or interrupted run is recorded in its folder and the sweep
-goes on.
+finished run, says so), then plots the run's learning curve (unless ``plot=false``). Exit
+status (single run): 0 done, 1 diverged, 2 bad config or unwritable run folder (at start-up,
+including Hydra's own composition and run-dir creation, or mid-run, e.g. disk full), 143
+stopped by SIGTERM (resumable). Every exit-2 failure prints one ``error: ...`` line on stderr
+(``HYDRA_FULL_ERROR=1`` adds the traceback). In a multirun (``-m``) a diverged or interrupted
+run is recorded in its folder and the sweep goes on.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import traceback
 from pathlib import Path
 
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from pdrl.config import ConfigError, validate_config
 from pdrl.train import Trainer
+from pdrl.train.rundir import unwritable_message
 
 EXIT_BAD_INPUT = 2
+BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError)
 
 
 def _plot(run_dir: Path) -> None:
@@ -32,6 +40,17 @@ def _plot(run_dir: Path) -> None:
         print(f"plot: {plot_run(run_dir)}")
     except ValueError as err:  # RunLoadError: nothing to plot yet
         print(f"no plot: {err}")
+
+
+def _one_line(err: BaseException) -> str:
+    """``err`` as one line: its message (and an OmegaConf cause's), whitespace collapsed; an
+    ``OSError`` naming a file (Hydra creating the run dir or writing ``.hydra/``) as such."""
+    if isinstance(err, OSError) and err.filename is not None:
+        return unwritable_message(err.filename, err)
+    text = str(err).split("Config search path:")[0]  # Hydra's list of its config folders
+    if isinstance(err.__cause__, OmegaConfBaseException):
+        text += f" ({err.__cause__})"
+    return " ".join(text.split())
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
@@ -47,13 +66,33 @@ def main(cfg: DictConfig) -> None:
     except (ConfigError, OSError) as err:
         if multirun:
             raise
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {_one_line(err)}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
     print(f"run folder: {run_dir}")
-    _plot(run_dir)
+    if spec.plot:
+        _plot(run_dir)
     if result.exit_code and not multirun:
         sys.exit(result.exit_code)
 
 
+def cli() -> None:
+    """:func:`main`, with the failures Hydra meets before ``main`` runs (an unknown config
+    group option, a bad override, a run dir it cannot create) exiting 2 with one line.
+
+    Hydra would print them itself and exit 1, which reads as "diverged"; with
+    ``HYDRA_FULL_ERROR`` set it raises them instead, so they reach this function. Any other
+    exception propagates with its full traceback (exit 1).
+    """
+    full_error = os.environ.get("HYDRA_FULL_ERROR") == "1"  # what Hydra itself tests
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        main()
+    except BAD_INPUT as err:
+        if full_error:
+            traceback.print_exc()
+        print(f"error: {_one_line(err)}", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
 if __name__ == "__main__":
-    main()
+    cli()

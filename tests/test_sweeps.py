@@ -109,13 +109,16 @@ def test_joblib_smoke_sweep_finds_every_run(smoke_sweep):
 
 def test_smoke_sweep_figure_and_table(smoke_sweep, tmp_path):
     written = plot_sweep(smoke_sweep, tmp_path)
-    assert {p.name for p in written} >= {"fig_pde_model.png", "fig_pde_model.pdf", "summary.md"}
+    figures = {"fig_pde_model.png", "fig_pde_model.pdf", "fig_pde_model_eval.png", "summary.md"}
+    assert {p.name for p in written} >= figures  # the runs evaluate after their last episode
     with (tmp_path / "summary.csv").open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    assert sorted((int(r["action_dim"]), r["algo"]) for r in rows) == sorted(
-        (k, a) for k in SMOKE_DIMS for a in ALGOS
-    )
-    assert {r["n_seeds"] for r in rows} == {str(len(SEEDS))}
+        table = list(csv.DictReader(f))
+    for metric in ("mean_reward", "eval_mean_reward"):
+        rows = [r for r in table if r["metric"] == metric]
+        assert sorted((int(r["action_dim"]), r["algo"]) for r in rows) == sorted(
+            (k, a) for k in SMOKE_DIMS for a in ALGOS
+        )
+        assert {r["n_seeds"] for r in rows} == {str(len(SEEDS))}
 
 
 def test_submitit_local_smoke_sweep_finds_every_run(tmp_path):

@@ -5,7 +5,7 @@ critic_lr: 1.0e-3       # (DDPG) Adam
 gamma: 0.99             # (DDPG)
 tau: 1.0e-3             # (DDPG) soft target update
 batch_size: 64          # (DDPG)
-buffer_size: 1000000    # (DDPG) larger than a 200 x 50 run, so nothing is ever evicted
+buffer_size: 1000000    # (DDPG) > a 200 x 50 run: nothing is evicted (storage = min(this, run))
 updates_per_step: 1.0   # (DDPG) gradient updates per env step
 warmup_episodes: 1      # (ours) episodes of uniform random actions before learning
 noise:                  # (ours) in units of the action half-range, linearly annealed

@@ -5,4 +5,5 @@ project: pdrl
 group: ${env.name}-k${action_dim}-${algo.name}   # dashboard: seed mean +- s.e. per group
 mode: offline           # offline | online | disabled
 entity: null
+job_type: null          # null: $WANDB_JOB_TYPE (sweeps set it via hydra.job.env_set), else wandb's
 tags: []

@@ -3,6 +3,11 @@
 Standard error convention: ``s.e. = std(x, ddof=1) / sqrt(n)`` over the ``n`` seeds that
 have a value. With ``n = 1`` the sample standard deviation is undefined, so the s.e. is NaN
 (not 0): a plot draws no band and a table prints ``n/a``, instead of claiming certainty.
+
+Two metrics are averaged: :data:`TRAIN_METRIC` (every training episode, with exploration
+noise) and :data:`EVAL_METRIC` (the deterministic policy on fixed evaluation episodes, logged
+only every few episodes and NaN in between). Curves and final windows only use the episodes
+where some seed logged the metric, so both go through the same code.
 """
 
 from __future__ import annotations
@@ -15,14 +20,22 @@ import numpy as np
 
 from pdrl.analysis.runs import CellKey, Run
 
+TRAIN_METRIC = "mean_reward"
+"""metrics.csv column of the training episodes' mean reward per step (the paper's y axis)."""
+EVAL_METRIC = "eval_mean_reward"
+"""metrics.csv column of the deterministic evaluation's mean reward per step (NaN if none)."""
+
 
 @dataclass(frozen=True)
 class Curve:
     """Seed-averaged learning curve of one (env, action_dim, algo) cell.
 
-    Arrays have shape ``(E,)``, ``E`` = the longest run's episode count: ``episodes`` are
-    1-based episode numbers, ``mean``/``se`` the mean over seeds and its standard error
-    (NaN where ``n < 2``), ``n`` how many seeds have that episode.
+    Arrays have shape ``(E,)``, one entry per episode where at least one seed logged
+    ``metric`` (every episode of the longest run for the training metric, the evaluated
+    episodes for the evaluation metric): ``episodes`` are 1-based episode numbers,
+    ``mean``/``se`` the mean over seeds and its standard error (NaN where ``n < 2``), ``n``
+    how many seeds have a value there. ``smooth`` is the trailing moving-average window (in
+    episodes) applied to each seed before averaging; 1 means none.
     """
 
     env: str
@@ -33,12 +46,16 @@ class Curve:
     se: np.ndarray
     n: np.ndarray
     seeds: tuple[int, ...]
+    metric: str
+    smooth: int
 
 
 @dataclass(frozen=True)
 class FinalPerformance:
-    """Mean ± s.e. over seeds of each seed's average over episodes ``first..last``.
+    """Mean ± s.e. over seeds of each seed's average of ``metric`` over its final window.
 
+    The window is the cell's last logged episodes of ``metric``, from ``first_episode`` to
+    ``last_episode`` (1-based; for the evaluation metric these are evaluated episodes).
     ``run_time_s``: mean over those seeds of the run's wall-clock training time (the
     ``wall_time_s`` of its last episode, seconds; NaN when the column is absent).
     """
@@ -53,6 +70,36 @@ class FinalPerformance:
     first_episode: int
     last_episode: int
     run_time_s: float
+    metric: str
+
+
+def check_positive_int(name: str, value: object) -> int:
+    """``value`` if it is an int >= 1 (not a bool), else ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive int (episodes), got {value!r}")
+    return value
+
+
+def trailing_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average along the last axis (episodes), ignoring NaN.
+
+    Entry ``j`` becomes the mean of the non-NaN entries ``j - window + 1 .. j`` (fewer at the
+    start, where the window is cut short); it stays NaN where ``values[..., j]`` is NaN.
+    ``window = 1`` returns a copy. ``values``: any shape ``(..., E)``; returns the same shape.
+    """
+    check_positive_int("window", window)
+    values = np.asarray(values, dtype=np.float64)
+    present = ~np.isnan(values)
+    sums = np.cumsum(np.where(present, values, 0.0), axis=-1)
+    counts = np.cumsum(present, axis=-1)
+
+    def lagged(c: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(c)
+        out[..., window:] = c[..., : max(c.shape[-1] - window, 0)]
+        return out
+
+    total, count = sums - lagged(sums), counts - lagged(counts)
+    return np.where(present, total / np.maximum(count, 1), np.nan)
 
 
 def mean_and_se(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,7 +123,7 @@ def mean_and_se(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return mean, se, n
 
 
-def seed_matrix(runs: list[Run], column: str = "mean_reward") -> np.ndarray:
+def seed_matrix(runs: list[Run], column: str = TRAIN_METRIC) -> np.ndarray:
     """Stack one column of several runs into ``(S, E)``, NaN-padded to the longest run.
 
     A run without that column contributes a row of NaN.
@@ -97,43 +144,53 @@ def group_by_cell(runs: Iterable[Run]) -> dict[CellKey, list[Run]]:
     return {key: sorted(cells[key], key=lambda r: r.seed) for key in sorted(cells)}
 
 
-def learning_curves(runs: Iterable[Run], column: str = "mean_reward") -> dict[CellKey, Curve]:
-    """Per-episode mean over seeds and its s.e., for every cell that has episodes."""
+def learning_curves(
+    runs: Iterable[Run], column: str = TRAIN_METRIC, smooth: int = 1
+) -> dict[CellKey, Curve]:
+    """Per-episode mean over seeds and its s.e., for every cell that logged ``column``.
+
+    With ``smooth = N > 1`` each seed's values are first replaced by their trailing moving
+    average over ``N`` episodes (:func:`trailing_average`); the mean and s.e. over seeds are
+    taken of the smoothed values. Episodes where no seed logged ``column`` are left out.
+    """
+    check_positive_int("smooth", smooth)
     curves = {}
     for (env, k, algo), cell_runs in group_by_cell(runs).items():
-        values = seed_matrix(cell_runs, column)
-        if values.shape[1] == 0:
+        values = trailing_average(seed_matrix(cell_runs, column), smooth)
+        logged = ~np.isnan(values).all(axis=0)
+        if not logged.any():
             continue
-        mean, se, n = mean_and_se(values)
-        episodes = np.arange(1, values.shape[1] + 1)
+        mean, se, n = mean_and_se(values[:, logged])
+        episodes = np.flatnonzero(logged) + 1
         seeds = tuple(r.seed for r in cell_runs)
-        curves[(env, k, algo)] = Curve(env, k, algo, episodes, mean, se, n, seeds)
+        curves[(env, k, algo)] = Curve(env, k, algo, episodes, mean, se, n, seeds, column, smooth)
     return curves
 
 
 def final_performance(
-    runs: Iterable[Run], last: int = 20, column: str = "mean_reward"
+    runs: Iterable[Run], last: int = 20, column: str = TRAIN_METRIC
 ) -> list[FinalPerformance]:
-    """Final performance per cell: each seed's mean over the cell's last ``last`` episodes.
+    """Final performance per cell: each seed's mean of ``column`` over the final window.
 
-    The window is the last ``last`` episodes of the cell's longest run (all episodes if it
-    is shorter); only seeds that have every episode of the window count, so a seed stopped
-    early is never averaged over a different window than the others.
+    The window is the cell's last ``last`` episodes where some seed logged ``column`` (all of
+    them if fewer): for the training metric the last ``last`` episodes of the longest run,
+    for the evaluation metric its last ``last`` evaluations. Only seeds that have a value at
+    every episode of the window count, so a seed stopped early is never averaged over a
+    different window than the others.
     """
-    if isinstance(last, bool) or not isinstance(last, int) or last < 1:
-        raise ValueError(f"last must be a positive int (episodes), got {last!r}")
+    check_positive_int("last", last)
     rows = []
     for (env, k, algo), cell_runs in group_by_cell(runs).items():
         values = seed_matrix(cell_runs, column)
-        length = values.shape[1]
-        if length == 0:
+        logged = np.flatnonzero(~np.isnan(values).all(axis=0))
+        if logged.size == 0:
             continue
-        window = values[:, max(0, length - last) :]
+        columns = logged[-last:]
+        window = values[:, columns]
         full = ~np.isnan(window).any(axis=1)
         per_seed = window[full].mean(axis=1)
         mean, se, n = mean_and_se(per_seed[:, None])
         seeds = tuple(r.seed for r, ok in zip(cell_runs, full, strict=True) if ok)
-        first = max(0, length - last) + 1
         times = [_run_time(r) for r, ok in zip(cell_runs, full, strict=True) if ok]
         run_time = float(np.nanmean(times)) if np.isfinite(times).any() else float("nan")
         rows.append(
@@ -145,9 +202,10 @@ def final_performance(
                 float(se[0]),
                 int(n[0]),
                 seeds,
-                first,
-                length,
+                int(columns[0]) + 1,
+                int(columns[-1]) + 1,
                 run_time,
+                column,
             )
         )
     return rows

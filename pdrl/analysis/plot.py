@@ -1,12 +1,19 @@
 """Draw the paper's figures from a sweep, and one run's learning curve.
 
-    python -m pdrl.analysis.plot <sweep dir> [--out DIR] [--last 20] [--include-incomplete]
+    python -m pdrl.analysis.plot <sweep dir> [--out DIR] [--metric both] [--smooth 1]
+        [--last 20] [--last-evals 3] [--include-incomplete]
     python -m pdrl.analysis.plot --latest sweeps        # the newest sweep under sweeps/
 
-writes into ``<sweep dir>/figures/`` (or ``--out``): ``fig_<env>.png`` and ``.pdf`` (one
-panel per action dimension, one curve per algorithm: mean reward per episode over seeds with
-a shaded ± 1 standard error band, as in Figures 1 and 2 of Pan et al. 2018), plus
-``summary.md``, ``summary.csv`` and ``excluded.csv`` (see :mod:`pdrl.analysis.report`).
+writes into ``<sweep dir>/figures/`` (or ``--out``):
+
+- ``fig_<env>.png`` and ``.pdf`` (``--metric mean_reward`` or ``both``): one panel per action
+  dimension, one curve per algorithm: the training episodes' mean reward per step, mean over
+  seeds with a shaded ± 1 standard error band, as in Figures 1 and 2 of Pan et al. 2018.
+  ``--smooth N`` first replaces each seed's curve by its trailing moving average over ``N``
+  episodes, then averages over seeds (the y label says so).
+- ``fig_<env>_eval.png`` and ``.pdf`` (``--metric eval_mean_reward`` or ``both``): the same
+  layout for the deterministic evaluation, drawn with markers at the evaluated episodes only.
+- ``summary.md``, ``summary.csv`` and ``excluded.csv`` (see :mod:`pdrl.analysis.report`).
 
 Only matplotlib's object-oriented API with the Agg canvas is used (no pyplot), so plotting
 works headless and never changes the caller's matplotlib backend.
@@ -25,7 +32,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from pdrl.analysis.aggregate import Curve, final_performance, learning_curves
+from pdrl.analysis.aggregate import (
+    EVAL_METRIC,
+    TRAIN_METRIC,
+    Curve,
+    check_positive_int,
+    final_performance,
+    learning_curves,
+)
 from pdrl.analysis.labels import ALGO_COLORS, algo_label, algo_sort_key, env_title
 from pdrl.analysis.report import write_summary
 from pdrl.analysis.runs import (
@@ -38,6 +52,10 @@ from pdrl.analysis.runs import (
 
 MAX_COLUMNS = 4
 PANEL_SIZE = (4.2, 3.4)  # inches per panel
+METRIC_CHOICES = {"mean_reward": (TRAIN_METRIC,), "eval_mean_reward": (EVAL_METRIC,)}
+METRIC_CHOICES["both"] = METRIC_CHOICES["mean_reward"] + METRIC_CHOICES["eval_mean_reward"]
+"""``--metric`` value -> the metrics.csv columns drawn, each in its own figure."""
+FIGURE_SUFFIX = {TRAIN_METRIC: "", EVAL_METRIC: "_eval"}
 
 
 def _new_figure(n_panels: int) -> tuple[Figure, list]:
@@ -52,11 +70,30 @@ def _new_figure(n_panels: int) -> tuple[Figure, list]:
     return fig, list(axes[:n_panels])
 
 
+def y_label(curve: Curve) -> str:
+    """The y axis label of ``curve``'s metric, naming the smoothing window if any."""
+    base = {
+        TRAIN_METRIC: "Mean Reward Per Episode",
+        EVAL_METRIC: "Mean reward per step\n(deterministic evaluation)",
+    }.get(curve.metric, curve.metric)
+    if curve.smooth > 1:
+        return f"{base}\n(moving average over {curve.smooth} episodes)"
+    return base
+
+
 def plot_env(curves: list[Curve]) -> Figure:
-    """One environment's figure: a panel per action dimension, a curve per algorithm."""
-    if not curves or len({c.env for c in curves}) != 1:
-        raise ValueError(f"curves must be non-empty and share one env, got {len(curves)}")
+    """One environment's figure: a panel per action dimension, a curve per algorithm.
+
+    Each curve is drawn at its own ``episodes`` only (for the evaluation metric, the
+    evaluated ones, with markers), with a ± 1 s.e. band where the s.e. is defined.
+    """
+    kinds = {(c.env, c.metric, c.smooth) for c in curves}
+    if len(kinds) != 1:
+        raise ValueError(
+            f"curves must be non-empty and share one (env, metric, smooth), got {sorted(kinds)}"
+        )
     env = env_title(curves[0].env)
+    style = {"marker": "o", "ms": 3} if curves[0].metric == EVAL_METRIC else {}
     dims = sorted({c.action_dim for c in curves})
     fig, axes = _new_figure(len(dims))
     for i, (ax, k) in enumerate(zip(axes, dims, strict=True)):
@@ -66,7 +103,7 @@ def plot_env(curves: list[Curve]) -> Figure:
         for c in panel:
             color = ALGO_COLORS.get(c.algo)
             label = f"{algo_label(c.algo)} (n={int(c.n.max())})"
-            (line,) = ax.plot(c.episodes, c.mean, label=label, color=color, lw=1.5)
+            (line,) = ax.plot(c.episodes, c.mean, label=label, color=color, lw=1.5, **style)
             band = np.isfinite(c.se)
             ax.fill_between(
                 c.episodes,
@@ -80,7 +117,7 @@ def plot_env(curves: list[Curve]) -> Figure:
         ax.set_title(f"({chr(ord('a') + i)}) {env}: action dimension = {k}", fontsize=10)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("Number of Episodes")
-        ax.set_ylabel("Mean Reward Per Episode")
+        ax.set_ylabel(y_label(panel[0]))
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small", loc="lower right")
     return fig
@@ -91,30 +128,43 @@ def plot_sweep(
     out_dir: str | os.PathLike | None = None,
     *,
     last: int = 20,
+    last_evals: int = 3,
     include_incomplete: bool = False,
+    metric: str = "both",
+    smooth: int = 1,
 ) -> list[Path]:
     """Figures and summary tables for one sweep (see the module docstring); returns paths.
 
-    Bad runs never stop it: they are left out and listed in ``summary.md``. With no usable
-    run it still writes the summary (and no figure).
+    ``metric`` picks the figures (a key of :data:`METRIC_CHOICES`); ``smooth`` is the
+    training curves' moving-average window in episodes (1 = none). The summary always
+    holds both metrics. Bad runs never stop it: they are left out and listed in
+    ``summary.md``. A metric no usable run logged gets no figure; with no usable run it
+    still writes the summary.
     """
+    if metric not in METRIC_CHOICES:
+        raise ValueError(f"metric must be one of {sorted(METRIC_CHOICES)}, got {metric!r}")
+    for name, value in (("smooth", smooth), ("last", last), ("last_evals", last_evals)):
+        check_positive_int(name, value)
     sweep = load_sweep(sweep_dir)
     out = Path(out_dir) if out_dir is not None else sweep.root / "figures"
     runs = sweep.usable(include_incomplete)
-    curves = learning_curves(runs)
     written = write_summary(
         sweep,
-        final_performance(runs, last=last),
+        final_performance(runs, last=last, column=TRAIN_METRIC),
+        final_performance(runs, last=last_evals, column=EVAL_METRIC),
         out,
         include_incomplete=include_incomplete,
         last=last,
+        last_evals=last_evals,
     )
-    for env in sorted({c.env for c in curves.values()}):
-        fig = plot_env([c for c in curves.values() if c.env == env])
-        for suffix in (".png", ".pdf"):
-            path = out / f"fig_{env}{suffix}"
-            fig.savefig(path, dpi=150)
-            written.append(path)
+    for column in METRIC_CHOICES[metric]:
+        curves = learning_curves(runs, column, smooth if column == TRAIN_METRIC else 1)
+        for env in sorted({c.env for c in curves.values()}):
+            fig = plot_env([c for c in curves.values() if c.env == env])
+            for suffix in (".png", ".pdf"):
+                path = out / f"fig_{env}{FIGURE_SUFFIX[column]}{suffix}"
+                fig.savefig(path, dpi=150)
+                written.append(path)
     return written
 
 
@@ -168,28 +218,66 @@ def main(argv: list[str] | None = None) -> int:
     where.add_argument("sweep_dir", nargs="?", help="a sweep folder (Hydra's sweep dir)")
     where.add_argument("--latest", metavar="DIR", help="use the newest sweep folder in DIR")
     parser.add_argument("--out", help="output folder (default: <sweep dir>/figures)")
+    parser.add_argument(
+        "--metric",
+        choices=list(METRIC_CHOICES),
+        default="both",
+        help="figures to draw: training episodes, deterministic evaluation, or both",
+    )
+    parser.add_argument(
+        "--smooth",
+        type=int,
+        default=1,
+        metavar="N",
+        help="trailing moving average of each seed's training curve over N episodes, "
+        "before averaging over seeds (default 1 = none)",
+    )
     parser.add_argument("--last", type=int, default=20, help="episodes in the final average")
+    parser.add_argument(
+        "--last-evals", type=int, default=3, help="evaluations in the final evaluation average"
+    )
     parser.add_argument(
         "--include-incomplete",
         action="store_true",
         help="also average runs that are still running or stopped early (not failed ones)",
     )
     args = parser.parse_args(argv)
+    if args.smooth < 1:
+        parser.error(
+            f"--smooth must be a positive number of episodes (1 = none), got {args.smooth}"
+        )
     if args.last < 1:
         parser.error(f"--last must be a positive number of episodes, got {args.last}")
+    if args.last_evals < 1:
+        parser.error(
+            f"--last-evals must be a positive number of evaluations, got {args.last_evals}"
+        )
     try:
         sweep_dir = latest_sweep(args.latest) if args.latest else Path(args.sweep_dir)
         written = plot_sweep(
-            sweep_dir, args.out, last=args.last, include_incomplete=args.include_incomplete
+            sweep_dir,
+            args.out,
+            last=args.last,
+            last_evals=args.last_evals,
+            include_incomplete=args.include_incomplete,
+            metric=args.metric,
+            smooth=args.smooth,
         )
     except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     for path in written:
         print(path)
-    if not any(p.suffix == ".png" for p in written):
-        print(f"error: no usable run under {sweep_dir}; see {written[0]}", file=sys.stderr)
+    drawn = {p.stem for p in written if p.suffix == ".png"}
+    if not drawn:
+        metrics = " or ".join(METRIC_CHOICES[args.metric])
+        print(
+            f"error: no usable run with {metrics} under {sweep_dir}; see {written[0]}",
+            file=sys.stderr,
+        )
         return 1
+    if args.metric == "both" and not any(stem.endswith("_eval") for stem in drawn):
+        print(f"note: no usable run logged {EVAL_METRIC}; no evaluation figure", file=sys.stderr)
     return 0
 
 

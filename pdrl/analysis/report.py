@@ -1,4 +1,8 @@
-"""Write a sweep's final-performance table and its list of left-out runs (Markdown and CSV)."""
+"""Write a sweep's final-performance tables and its list of left-out runs (Markdown and CSV).
+
+``summary.csv`` has one row per (cell, metric): the training metric's rows first, then the
+evaluation metric's, told apart by the last column ``metric``.
+"""
 
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ SUMMARY_COLUMNS = (
     "last_episode",
     "run_time_s",
     "seeds",
+    "metric",
 )
 
 
@@ -103,16 +108,26 @@ def _relative(path: Path, root: Path) -> str:
         return str(path)
 
 
+def _window_text(rows: list[FinalPerformance]) -> str:
+    """The final windows of ``rows`` as ``"181–200"`` (several joined by commas), or "none"."""
+    windows = sorted({(r.first_episode, r.last_episode) for r in rows})
+    return ", ".join(f"{a}–{b}" for a, b in windows) or "none"
+
+
 def write_summary(
     sweep: Sweep,
     rows: list[FinalPerformance],
+    eval_rows: list[FinalPerformance],
     out_dir: Path,
     *,
     include_incomplete: bool,
     last: int,
+    last_evals: int,
 ) -> list[Path]:
-    """Write ``summary.md``, ``summary.csv`` (final table) and ``excluded.csv`` into out_dir.
+    """Write ``summary.md``, ``summary.csv`` (final tables) and ``excluded.csv`` into out_dir.
 
+    ``rows``: final performance of the training metric over the last ``last`` episodes;
+    ``eval_rows``: of the evaluation metric over the last ``last_evals`` evaluations.
     Returns the written paths.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -125,15 +140,19 @@ def write_summary(
     )
     policy = "unfinished non-failed runs included" if include_incomplete else "complete runs only"
     total_s = sum(r.run_time_s * r.n_seeds for r in rows if not math.isnan(r.run_time_s))
-    windows = sorted({(r.first_episode, r.last_episode) for r in rows})
-    window = ", ".join(f"{a}–{b}" for a, b in windows) or "none"
+    eval_table = final_table_markdown(eval_rows) if eval_rows else "No run logged evaluations.\n"
     md = out_dir / "summary.md"
     md.write_text(
         f"# Sweep summary: `{sweep.root}`\n\n{counts} ({policy}).\n\n"
-        f"## Final performance\n\nMean ± standard error over seeds of each seed's mean "
-        f"reward per step over the last {last} episodes (here episodes {window}; "
-        f"n = seeds; s.e. n/a for one seed; best per row in bold).\n\n"
-        f"{final_table_markdown(rows)}\n"
+        f"## Final performance (training episodes)\n\nMean ± standard error over seeds of "
+        f"each seed's mean reward per step over the last {last} training episodes, with "
+        f"exploration noise (here episodes {_window_text(rows)}; n = seeds; s.e. n/a for one "
+        f"seed; best per row in bold).\n\n{final_table_markdown(rows)}\n"
+        f"## Final performance (deterministic evaluation)\n\nMean ± standard error over seeds "
+        f"of each seed's mean of its last {last_evals} evaluations (`eval_mean_reward`: mean "
+        f"reward per step of the policy without noise on the same fixed evaluation episodes; "
+        f"here the evaluations after episodes {_window_text(eval_rows)}; only seeds with all "
+        f"of them count).\n\n{eval_table}\n"
         f"## Training time\n\nMean wall-clock time per run; {format_duration(total_s)} of "
         f"run time in all for the runs above.\n\n{run_time_markdown(rows)}\n"
         f"## Runs left out\n\n{excluded_markdown(excluded, sweep.root)}"
@@ -142,11 +161,11 @@ def write_summary(
     with summary_csv.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(SUMMARY_COLUMNS)
-        for r in rows:
+        for r in rows + eval_rows:
             seeds = " ".join(map(str, r.seeds))
             writer.writerow(
                 [r.env, r.action_dim, r.algo, algo_label(r.algo), r.n_seeds, r.mean, r.se]
-                + [r.first_episode, r.last_episode, r.run_time_s, seeds]
+                + [r.first_episode, r.last_episode, r.run_time_s, seeds, r.metric]
             )
     excluded_csv = out_dir / "excluded.csv"
     with excluded_csv.open("w", newline="") as f:

@@ -140,6 +140,7 @@ class HeatInvaderEnv(FieldControlEnv):
         self.register_buffer("_velocity", torch.zeros(b, m, 2, device=self.device))
         self.register_buffer("_amplitude", torch.zeros(b, m, device=self.device))
         self.register_buffer("_fan_on", torch.zeros(b, dtype=torch.bool, device=self.device))
+        self.register_buffer("_work", torch.empty_like(self._field), persistent=False)
 
     def _extra_observation_specs(self) -> dict[str, TensorSpec]:
         return {"fan_on": Categorical(2, shape=(self.num_envs, 1), dtype=torch.bool)}
@@ -173,14 +174,17 @@ class HeatInvaderEnv(FieldControlEnv):
 
     def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
         centres, amplitudes = self.invaders(time_offset=0.5 * self.dt)  # mid-step positions
-        heat_and_source = gaussian_bumps(
+        # S_o + I(C, u): the invaders' heat added in place to the actuators' source
+        source = gaussian_bumps(
             self._x, self._y, centres, amplitudes, self.invader_width, add_to=source
         )
         fan_on = u.mean(-1, keepdim=True) < self.fan_threshold * self.ACTION_LOW  # (B, 1)
         fan = fan_on.to(torch.float32)
-        field = self.solver(self._field, heat_and_source, fan.squeeze(-1))
+        field = self.solver(self._field, source, fan.squeeze(-1))
         # the fraction of cells with |T| > T*, counted in float (faster than bool reductions)
-        discomfort = field.abs().flatten(1).gt_(self.comfort_threshold).mean(-1, keepdim=True)
+        # in a reused buffer (a fresh (B, H, W) tensor per step would page-fault on CPU)
+        above = torch.abs(field, out=self._work).gt_(self.comfort_threshold)
+        discomfort = above.flatten(1).mean(-1, keepdim=True)
         reward = u.abs().mean(-1, keepdim=True).mul_(-self.energy_cost)
         reward.sub_(fan, alpha=self.fan_cost).sub_(discomfort)
         self._fan_on = fan_on.squeeze(-1)

@@ -20,18 +20,19 @@ def gaussian_bumps(
         x: ``(W,)`` cell-centre x coordinates; y: ``(H,)`` cell-centre y coordinates.
         centres: ``(n, m, 2)`` bump centres ``(x, y)``; amplitudes: ``(n, m)``;
             widths: ``(n, m)`` or broadcastable (standard deviation, same units as ``x``).
-        add_to: optional ``(n, H, W)`` field the bumps are added to (fused into the product).
+        add_to: optional ``(n, H, W)`` field the bumps are added to, in place (fused into the
+            product).
 
     Returns:
-        ``(n, H, W)`` new field (``add_to +`` the bumps), computed separably (``exp`` on
-        ``H + W`` points per bump, then one batched ``(H, m) @ (m, W)`` product).
+        ``(n, H, W)``: a new field, or ``add_to`` itself plus the bumps; computed separably
+        (``exp`` on ``H + W`` points per bump, then one batched ``(H, m) @ (m, W)`` product).
     """
     widths = torch.as_tensor(widths, dtype=x.dtype, device=x.device).expand_as(amplitudes)
     inv = 1.0 / (2.0 * widths.square()).unsqueeze(-1)
     gx = torch.exp(-(x - centres[..., 0:1]).square() * inv)  # (n, m, W)
     gy = torch.exp(-(y - centres[..., 1:2]).square() * inv)  # (n, m, H)
     gy = (gy * amplitudes.unsqueeze(-1)).transpose(-2, -1)  # (n, H, m)
-    return torch.bmm(gy, gx) if add_to is None else torch.baddbmm(add_to, gy, gx)
+    return torch.bmm(gy, gx) if add_to is None else add_to.baddbmm_(gy, gx)
 
 
 def reflect_unit(s: Tensor) -> Tensor:

@@ -317,9 +317,11 @@ class ConvectionDiffusionSolver(nn.Module):
         out = _fresh_like(T)
         flat_out = out.view(-1, h, w)
         batch = flat_T.shape[0]
-        shared_source = None
+        shared_response = None
         if source is not None and source.numel() == h * w:  # one field for the whole batch
-            shared_source = self._to_spectrum(source.reshape(1, h, w), "shared_source")
+            shared_response = self._to_spectrum(source.reshape(1, h, w), "shared_source")
+            shared_response.mul_(self.source_gain)
+            source = None
         elif source is not None:
             source = source.expand(T.shape).reshape(-1, h, w)
         if scale is not None:
@@ -329,43 +331,62 @@ class ConvectionDiffusionSolver(nn.Module):
             chunk = max(1, CPU_CHUNK_BYTES * torch.get_num_threads() // (h * w * T.element_size()))
         for lo in range(0, batch, chunk):
             hi = min(lo + chunk, batch)
-            if source is None or shared_source is not None:
-                source_hat = shared_source
-            else:
-                source_hat = self._to_spectrum(source[lo:hi], "source_hat")
             self._step_chunk(
-                flat_T[lo:hi], source_hat, None if scale is None else scale[lo:hi], flat_out[lo:hi]
+                flat_T[lo:hi],
+                None if source is None else source[lo:hi],
+                shared_response,
+                None if scale is None else scale[lo:hi],
+                flat_out[lo:hi],
             )
         return out
 
     def _step_chunk(
         self,
         T: torch.Tensor,
-        source_hat: torch.Tensor | None,
+        source: torch.Tensor | None,
+        shared_response: torch.Tensor | None,
         scale: torch.Tensor | None,
         out: torch.Tensor,
     ) -> None:
-        """``out = D(dt) T`` or ``A(dt/2) D(dt) A(dt/2) T`` for a chunk ``(n, H, W)``."""
+        """``out = D(dt) T`` or ``A(dt/2) D(dt) A(dt/2) T`` for a chunk ``(n, H, W)``.
+
+        ``source``: the chunk's ``S`` or ``None``; ``shared_response``: ``dt phi1(dt lam) S^``
+        ``(1, H, W)`` of one ``S`` for all, or ``None``.  Work fields: ``state``, ``spectrum``
+        and ``work`` (the products' intermediate and the advection's ``s T``).
+        """
         state = T
         if scale is not None:
             state = self._advect_half(T, scale, self._scratch("state", T.shape))
-        # T^ <- exp(dt lam) T^ + dt phi1(dt lam) S^, the decay folded into the forward bases
+        # spectrum = dt phi1(dt lam) S^ + exp(dt lam) T^, the decay folded into T's forward bases
         spectrum = self._scratch("spectrum", T.shape)
-        self._transform(state, self.decayed_y_t, self.decayed_x, out=spectrum)
-        if source_hat is not None:
-            spectrum.addcmul_(self.source_gain, source_hat)
+        has_source = source is not None or shared_response is not None
+        if source is not None:
+            self._transform(source, self.basis_y_t, self.basis_x, spectrum)
+            spectrum.mul_(self.source_gain)
+        elif shared_response is not None:
+            spectrum.copy_(shared_response.expand_as(spectrum))
+        self._transform(state, self.decayed_y_t, self.decayed_x, spectrum, accumulate=has_source)
         if scale is None:
-            self._transform(spectrum, self.basis_y, self.basis_x_t, out=out)
+            self._transform(spectrum, self.basis_y, self.basis_x_t, out)
             return
-        self._transform(spectrum, self.basis_y, self.basis_x_t, out=state)
+        self._transform(spectrum, self.basis_y, self.basis_x_t, state)
         self._advect_half(state, scale, out)
 
     def _transform(
-        self, field: torch.Tensor, left: torch.Tensor, right: torch.Tensor, out: torch.Tensor
+        self,
+        field: torch.Tensor,
+        left: torch.Tensor,
+        right: torch.Tensor,
+        out: torch.Tensor,
+        accumulate: bool = False,
     ) -> torch.Tensor:
-        """``out = left @ field @ right`` for ``field (n, H, W)``: two dense products."""
-        rows = torch.matmul(left, field, out=self._scratch("rows", field.shape))
-        torch.mm(rows.view(-1, self.grid.nx), right, out=out.view(-1, self.grid.nx))
+        """``out (+)= left @ field @ right`` for ``field (n, H, W)``: two dense products."""
+        rows = torch.matmul(left, field, out=self._scratch("work", field.shape))
+        flat_rows, flat_out = rows.view(-1, self.grid.nx), out.view(-1, self.grid.nx)
+        if accumulate:
+            flat_out.addmm_(flat_rows, right)
+        else:
+            torch.mm(flat_rows, right, out=flat_out)
         return out
 
     def _to_spectrum(self, source: torch.Tensor, name: str) -> torch.Tensor:
@@ -382,7 +403,7 @@ class ConvectionDiffusionSolver(nn.Module):
         (in place in ``out`` after the first step; the slices are made once per call).
         """
         n, cells = T.shape[0], self.grid.nx * self.grid.ny
-        scaled = self._scratch("scaled", T.shape)
+        scaled = self._scratch("work", T.shape)
         flat_scaled, flat_out = scaled.view(n, cells), out.view(n, cells)
         centre, neighbours = self._sweep_coefficients()
         terms = [

@@ -131,8 +131,11 @@ def build_components(spec: RunSpec) -> Components:
     critic_optim = torch.optim.Adam(
         list(loss.value_network_params.values(True, True)), lr=spec.algo.critic_lr, fused=fused
     )
+    # Never more slots than the run has transitions: same content, no 20 GB reservation
+    # for a 1e6-transition buffer of 50x50 fields.
+    capacity = min(spec.algo.buffer_size, spec.train.episodes * frames)
     replay = ReplayBuffer(
-        storage=LazyTensorStorage(spec.algo.buffer_size, device=spec.device),
+        storage=LazyTensorStorage(capacity, device=spec.device),
         sampler=RandomSampler(),  # batch size given per call (DDPGUpdater._samples)
     )
     return Components(

@@ -65,8 +65,9 @@ def check_batch(batch: TensorDictBase, episode: int) -> None:
 
 
 def check_losses(losses: dict[str, torch.Tensor], episode: int, update: int) -> None:
-    """Raise :class:`Divergence` naming the first non-finite loss."""
+    """Raise :class:`Divergence` naming the first non-finite loss (scalar tensors)."""
     for name, value in losses.items():
+        value = value.detach()
         if not bool(torch.isfinite(value).all()):
             raise Divergence(
                 f"non-finite {name} at episode {episode}, update {update}: {float(value)}"

@@ -67,8 +67,10 @@ def make_logger(
     """Build the logger named ``logger_cfg["name"]`` (``wandb`` | ``csv`` | ``none``).
 
     wandb: ``project``, ``group``, ``mode`` (``offline`` | ``online`` | ``disabled``; the
-    ``WANDB_MODE=disabled`` environment variable wins, so tests never start wandb), files
-    under ``<run dir>/wandb``, the resolved ``config`` attached (it holds the seed).
+    ``WANDB_MODE=disabled`` environment variable wins, so tests never start wandb), optional
+    ``entity``, ``job_type`` (``None``: the ``WANDB_JOB_TYPE`` environment variable, else
+    wandb's default) and ``tags``; files under ``<run dir>/wandb``, the resolved ``config``
+    attached (it holds the seed).
     """
     name = logger_cfg["name"]
     if name == "none":
@@ -76,6 +78,9 @@ def make_logger(
     if name == "csv":
         return ScalarLogger(CSVLogger(exp_name, log_dir=str(run_dir / "logs")), run_dir, exp_name)
     mode = "disabled" if os.environ.get("WANDB_MODE") == "disabled" else logger_cfg["mode"]
+    # read here, not left to wandb: wandb reads its environment once per process, so a later
+    # run in the same process (a sweep worker, a test) would miss a changed WANDB_JOB_TYPE
+    job_type = logger_cfg.get("job_type") or os.environ.get("WANDB_JOB_TYPE")
     try:
         from torchrl.record.loggers.wandb import WandbLogger
 
@@ -88,6 +93,7 @@ def make_logger(
             log_env_packages=False,  # else it overwrites config["env"]
             group=logger_cfg["group"],
             entity=logger_cfg.get("entity"),
+            job_type=job_type,
             tags=list(logger_cfg.get("tags") or []),
             mode=mode,
             config=config,

@@ -4,18 +4,22 @@ Every file a reader may look at while the run is alive is written so that a kill
 instant leaves either the old or the new content, never a torn file: ``status.json``,
 ``config.yaml``, checkpoints and replay chunks go through a temp file in the same folder and
 ``os.replace`` (checkpoints and replay chunks are fsynced first, so they also survive an OS
-crash); ``metrics.csv`` is appended one complete line at a time and flushed, and on resume
-it is rewritten (atomically) to the checkpointed episode, which drops a torn last line.
+crash); ``metrics.csv`` is appended one complete line at a time and fsynced (before the
+checkpoint that counts the row, so an OS crash cannot leave a checkpoint ahead of its rows),
+and on resume it is rewritten (atomically) to the checkpointed episode, which drops a torn
+last line. A failing write (disk full: ``fsync`` and ``write`` errors carry no file name)
+raises ``OSError`` naming the file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +38,25 @@ METRICS_HEADER = (
 STATES = ("running", "completed", "failed")
 
 
+def unwritable_message(path: str | os.PathLike, err: OSError) -> str:
+    """The one-line report of a run folder ``path`` that cannot be created or written."""
+    return (
+        f"run folder {path} is not writable ({err.strerror or err}); "
+        "choose another with hydra.run.dir=... or free the disk"
+    )
+
+
+@contextlib.contextmanager
+def _naming(path: Path) -> Iterator[None]:
+    """Re-raise an ``OSError`` that names no file (``write``, ``fsync``) as one naming ``path``."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is not None or err.errno is None:
+            raise
+        raise type(err)(err.errno, err.strerror, str(path)) from err
+
+
 def atomic_write_bytes(path: Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` through ``<path>.tmp`` + ``os.replace``.
 
@@ -41,7 +64,7 @@ def atomic_write_bytes(path: Path, data: bytes, durable: bool = True) -> None:
     not just a killed process (used for checkpoints and replay chunks, which resume needs).
     """
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
+    with _naming(tmp), open(tmp, "wb") as f:
         f.write(data)
         f.flush()
         if durable:
@@ -84,10 +107,7 @@ class RunFolder:
             atomic_write_bytes(self.root / ".write_test", b"ok")
             (self.root / ".write_test").unlink()
         except OSError as err:
-            raise OSError(
-                f"run folder {self.root} is not writable ({err.strerror or err}); "
-                "choose another with hydra.run.dir=... or free the disk"
-            ) from err
+            raise OSError(unwritable_message(self.root, err)) from err
 
     # ------------------------------------------------------------------ status
     def write_status(self, state: str, episode: int, total: int, message: str = "") -> None:
@@ -126,14 +146,15 @@ class RunFolder:
         atomic_write_bytes(self.metrics, out.getvalue().encode())
 
     def append_metrics(self, row: Mapping[str, float | int | None]) -> None:
-        """Append one episode's row (header first if the file is new), flushed."""
+        """Append one episode's row (header first if the file is new), flushed and fsynced."""
         unknown = set(row) - set(METRICS_HEADER)
         if unknown:
             raise ValueError(f"unknown metrics columns {sorted(unknown)}")
         new = not self.metrics.exists() or self.metrics.stat().st_size == 0
         line = ",".join(_format(row.get(k)) for k in METRICS_HEADER) + "\n"
-        with open(self.metrics, "a") as f:
+        with _naming(self.metrics), open(self.metrics, "a") as f:
             if new:
                 f.write(",".join(METRICS_HEADER) + "\n")
             f.write(line)
             f.flush()
+            os.fsync(f.fileno())

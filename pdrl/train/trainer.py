@@ -23,6 +23,7 @@ resume can do the same on CPU.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,7 +55,7 @@ from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
-RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads")
+RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads", "plot")
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -154,6 +155,17 @@ class Trainer:
         if state.get("cuda_rng") and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(state["cuda_rng"])
 
+    def _mark_failed(self, message: str) -> None:
+        """Set ``status.json`` to failed; if even that write fails (disk full), say so on stderr."""
+        try:
+            self.folder.write_status("failed", self._done, self.spec.train.episodes, message)
+        except OSError as err:
+            print(
+                f"could not mark the run failed in {self.folder.status} ({err}); "
+                "it still says 'running'",
+                file=sys.stderr,
+            )
+
     # ---------------------------------------------------------------- main loop
     def run(self) -> TrainResult:
         spec, folder = self.spec, self.folder
@@ -196,15 +208,14 @@ class Trainer:
         try:
             result = self._loop(collector, upd, journal, logger, start, steps, wall0)
         except Divergence as err:
-            folder.write_status("failed", self._done, total, str(err))
-            print(f"run failed: {err}\nrun folder: {folder.root}")
+            self._mark_failed(str(err))
+            print(f"run failed: {err}")
             result = TrainResult(folder.root, "failed", self._done, total, str(err), EXIT_FAILED)
         except KeyboardInterrupt:
             folder.write_status("running", self._done, total, "interrupted; rerun to resume")
             raise
         except Exception as err:
-            msg = f"crashed: {type(err).__name__}: {err}"
-            folder.write_status("failed", self._done, total, msg)
+            self._mark_failed(f"crashed: {type(err).__name__}: {err}")
             raise
         finally:
             logger.close()
@@ -272,7 +283,7 @@ class Trainer:
                 if stop.requested and n < total:
                     msg = f"stopped by {stop.name} after episode {n}; rerun the command to resume"
                     folder.write_status("running", n, total, msg)
-                    print(f"{msg}\nrun folder: {folder.root}")
+                    print(msg)
                     return TrainResult(folder.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
                 folder.write_status("running", n, total, "")
         return self._finish(total)

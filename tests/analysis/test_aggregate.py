@@ -7,7 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from pdrl.analysis.aggregate import final_performance, learning_curves, mean_and_se
+from pdrl.analysis.aggregate import (
+    EVAL_METRIC,
+    final_performance,
+    learning_curves,
+    mean_and_se,
+    trailing_average,
+)
 from pdrl.analysis.runs import load_sweep
 
 # Three seeds, four episodes. Hand computation per episode (s = sample std, se = s / sqrt(3)):
@@ -90,3 +96,55 @@ def test_mean_and_se_ignores_nan_and_checks_shape():
 def test_final_window_must_be_a_positive_int(sweep, last):
     with pytest.raises(ValueError, match="last must be a positive int"):
         final_performance(sweep.usable(), last=last)
+
+
+def test_trailing_average_matches_hand_computation():
+    values = np.array([[1.0, 2.0, 6.0, 4.0, np.nan], [0.0, -3.0, 3.0, np.nan, np.nan]])
+    # window 3: mean of the last up to 3 values; NaN (a shorter seed's padding) stays NaN
+    hand = [[1.0, 1.5, 3.0, 4.0, np.nan], [0.0, -1.5, 0.0, np.nan, np.nan]]
+    np.testing.assert_allclose(trailing_average(values, 3), hand, rtol=1e-12)
+    np.testing.assert_array_equal(trailing_average(values, 1), values)
+    np.testing.assert_allclose(trailing_average(values[0, :3], 10), [1.0, 1.5, 3.0])
+
+
+def test_smoothing_is_applied_per_seed_before_the_seed_average(sweep):
+    c = learning_curves(sweep.usable(), smooth=2)[("heat_invader", 25, "ddpg_ad")]
+    # trailing average over 2 episodes of each seed of SEEDS:
+    #   seed 0: -1, -0.75, -0.25, -0.5;  seed 1: -2, -1.25, -1.75, -2;  seed 2: -3, -1.75, -3.25, -5
+    # ep2: s = 0.5, ep3: s = 1.5, ep4: mean -2.5, s = sqrt((4 + 0.25 + 6.25) / 2) = sqrt(5.25)
+    # (smoothing the seed-averaged curve and its s.e. instead: same mean, se[3] = (sqrt(3) + 1) / 2)
+    assert (c.smooth, c.metric) == (2, "mean_reward")
+    np.testing.assert_allclose(c.mean, [-2.0, -1.25, -1.75, -2.5], rtol=1e-12)
+    root3 = math.sqrt(3)
+    np.testing.assert_allclose(c.se, [1 / root3, 0.5 / root3, 1.5 / root3, math.sqrt(1.75)])
+
+
+@pytest.mark.parametrize("smooth", [0, -3, 1.5, True])
+def test_smoothing_window_must_be_a_positive_int(sweep, smooth):
+    with pytest.raises(ValueError, match=f"smooth must be a positive int .* got {smooth!r}"):
+        learning_curves(sweep.usable(), smooth=smooth)
+    with pytest.raises(ValueError, match="window must be a positive int"):
+        trailing_average(np.zeros((1, 3)), smooth)
+
+
+def test_eval_curve_and_final_window_use_only_evaluated_episodes(tmp_path, make_run):
+    evals = {0: {3: -1.0, 6: -0.5, 9: -0.2}, 1: {3: -3.0, 6: -1.5, 9: -0.4}}
+    for seed, ev in evals.items():
+        make_run("pde_model", 4, "ddpg", seed, [-1.0] * 9, evals=ev)
+    make_run("pde_model", 4, "ddpg", 2, [-1.0] * 7, evals={3: -2.0, 6: -1.0}, state="running")
+    runs = load_sweep(tmp_path).usable(include_incomplete=True)
+    (c,) = learning_curves(runs, EVAL_METRIC).values()
+    np.testing.assert_array_equal(c.episodes, [3, 6, 9])
+    np.testing.assert_array_equal(c.n, [3, 3, 2])
+    np.testing.assert_allclose(c.mean, [-2.0, -1.0, -0.3])
+    np.testing.assert_allclose(c.se, [1 / math.sqrt(3), 0.5 / math.sqrt(3), 0.1])
+    # last 2 evaluations (episodes 6 and 9): seed 2 lacks episode 9 and is left out;
+    # seed means -0.35 and -0.95 -> mean -0.65, s = sqrt(0.18), se = 0.3
+    (row,) = final_performance(runs, last=2, column=EVAL_METRIC)
+    assert (row.first_episode, row.last_episode, row.seeds, row.metric) == (
+        6,
+        9,
+        (0, 1),
+        EVAL_METRIC,
+    )
+    assert row.mean == pytest.approx(-0.65) and row.se == pytest.approx(0.3)

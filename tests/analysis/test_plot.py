@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import csv
+import math
 import os
 
 import matplotlib.image
 import numpy as np
 import pytest
 
+import pdrl.analysis.plot as plot_module
 from pdrl.analysis.plot import main, plot_run, plot_sweep
 from pdrl.analysis.runs import RunLoadError
 
@@ -56,7 +58,9 @@ def test_damaged_sweep_still_plots_and_reports_both_bad_runs(damaged_sweep):
     assert image.ndim == 3 and image.shape[1] > image.shape[0]  # two panels side by side
     assert (out / "fig_pde_model.pdf").read_bytes().startswith(b"%PDF")
 
-    rows = {(r["action_dim"], r["algo"]): r for r in _read_csv(out / "summary.csv")}
+    table = _read_csv(out / "summary.csv")
+    assert {r["metric"] for r in table} == {"mean_reward"}  # no run logged an evaluation
+    rows = {(r["action_dim"], r["algo"]): r for r in table}
     assert len(rows) == 6
     assert rows[("9", "ddpg")]["n_seeds"] == "1" and rows[("9", "ddpg")]["seeds"] == "0"
     assert rows[("9", "ddpg")]["se"] == "nan"
@@ -74,6 +78,7 @@ def test_damaged_sweep_still_plots_and_reports_both_bad_runs(damaged_sweep):
     assert "data row 2" in excluded["pde_model/k9/ddpg/seed2"]
 
     md = (out / "summary.md").read_text()
+    assert "No run logged evaluations." in md
     assert "pde_model/k9/ddpg/seed1" in md and "pde_model/k9/ddpg/seed2" in md
     assert "| PDE Model | 9 |" in md and "(n=1)" in md
     assert "DDPG with Separate NN" in md
@@ -113,6 +118,119 @@ def test_cli_without_usable_runs_writes_the_summary_and_fails(tmp_path, make_run
     assert main([str(tmp_path / "nowhere")]) == 1
     with pytest.raises(SystemExit):
         main([str(tmp_path), "--last", "0"])
+
+
+# Eval sweep: 3 seeds evaluated after episodes 2, 4, 6 and 8. Hand computation per episode:
+#   ep2: -1, -2, -3        mean -2    s = 1                                    se = 1/sqrt(3)
+#   ep4: -0.8, -1, -1.2    mean -1    s = sqrt((0.04 + 0 + 0.04) / 2) = 0.2    se = 0.2/sqrt(3)
+#   ep6: -0.6 (x3)         mean -0.6  s = 0                                    se = 0
+#   ep8: -0.4, -0.1, -0.4  mean -0.3  s = sqrt((0.01 + 0.04 + 0.01) / 2)       se = 0.1
+# Last 3 evaluations (episodes 4-8) per seed: -1.8/3, -1.7/3, -2.2/3 -> mean -5.7/9,
+#   s = sqrt((0.01 + 0.04 + 0.09) / 2) / 3 = sqrt(0.07) / 3, se = sqrt(0.07) / (3 sqrt(3))
+EVALS = {
+    0: {2: -1.0, 4: -0.8, 6: -0.6, 8: -0.4},
+    1: {2: -2.0, 4: -1.0, 6: -0.6, 8: -0.1},
+    2: {2: -3.0, 4: -1.2, 6: -0.6, 8: -0.4},
+}
+EVAL_EPISODES = [2, 4, 6, 8]
+EVAL_MEAN = [-2.0, -1.0, -0.6, -0.3]
+EVAL_SE = [1 / math.sqrt(3), 0.2 / math.sqrt(3), 0.0, 0.1]
+
+
+@pytest.fixture
+def eval_sweep(tmp_path, make_run):
+    root = tmp_path / "sweep"
+    for seed, evals in EVALS.items():
+        make_run("pde_model", 4, "ddpg_ad", seed, [-1.0 + 0.1 * seed] * 8, evals=evals, root=root)
+    return root
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures plot_sweep saves, in order, as (figure, its first axes)."""
+    figures = []
+
+    def recording_plot_env(curves):
+        fig = real_plot_env(curves)
+        figures.append((fig, fig.axes[0]))
+        return fig
+
+    real_plot_env = plot_module.plot_env
+    monkeypatch.setattr(plot_module, "plot_env", recording_plot_env)
+    return figures
+
+
+def test_eval_figure_points_are_seed_mean_and_se_at_evaluated_episodes(eval_sweep, drawn):
+    written = plot_sweep(eval_sweep, smooth=3)
+    names = {p.name for p in written}
+    assert {"fig_pde_model.png", "fig_pde_model_eval.png", "fig_pde_model_eval.pdf"} <= names
+    assert matplotlib.image.imread(eval_sweep / "figures" / "fig_pde_model_eval.png").ndim == 3
+    (_, train_ax), (_, eval_ax) = drawn
+    assert "moving average over 3 episodes" in train_ax.get_ylabel()
+    label = eval_ax.get_ylabel().replace("\n", " ")
+    assert label == "Mean reward per step (deterministic evaluation)"
+    (line,) = eval_ax.lines
+    assert line.get_marker() == "o"
+    np.testing.assert_array_equal(line.get_xdata(), EVAL_EPISODES)  # no NaN episodes drawn
+    np.testing.assert_allclose(line.get_ydata(), EVAL_MEAN, rtol=1e-12)
+    band = np.concatenate([p.vertices for p in eval_ax.collections[0].get_paths()])
+    for x, mean, se in zip(EVAL_EPISODES, EVAL_MEAN, EVAL_SE, strict=True):
+        ys = band[band[:, 0] == x, 1]
+        assert ys.min() == pytest.approx(mean - se) and ys.max() == pytest.approx(mean + se)
+
+
+def test_summary_has_a_final_evaluation_row_per_cell(eval_sweep):
+    plot_sweep(eval_sweep)
+    out = eval_sweep / "figures"
+    rows = {r["metric"]: r for r in _read_csv(out / "summary.csv")}
+    assert set(rows) == {"mean_reward", "eval_mean_reward"}
+    ev = rows["eval_mean_reward"]
+    assert (ev["first_episode"], ev["last_episode"], ev["n_seeds"], ev["seeds"]) == (
+        "4",
+        "8",
+        "3",
+        "0 1 2",
+    )
+    assert float(ev["mean"]) == pytest.approx(-5.7 / 9)
+    assert float(ev["se"]) == pytest.approx(math.sqrt(0.07) / (3 * math.sqrt(3)))
+    assert float(rows["mean_reward"]["mean"]) == pytest.approx(-0.9)  # seeds at -1, -0.9, -0.8
+    md = (out / "summary.md").read_text()
+    assert "## Final performance (deterministic evaluation)" in md
+    assert "last 3 evaluations" in md and f"{-5.7 / 9:.4g} ±" in md
+
+
+@pytest.mark.parametrize(
+    ("metric", "figures"),
+    [("mean_reward", {"fig_pde_model.png"}), ("eval_mean_reward", {"fig_pde_model_eval.png"})],
+)
+def test_metric_option_picks_the_figures(eval_sweep, tmp_path, metric, figures):
+    assert main([str(eval_sweep), "--out", str(tmp_path / "o"), "--metric", metric]) == 0
+    assert {p.name for p in (tmp_path / "o").glob("*.png")} == figures
+
+
+def test_eval_figure_is_skipped_without_evaluations(tmp_path, make_run, capsys):
+    make_run("pde_model", 4, "ddpg", 0, [-1.0, -0.5])
+    assert main([str(tmp_path), "--out", str(tmp_path / "o")]) == 0
+    assert "no evaluation figure" in capsys.readouterr().err
+    assert main([str(tmp_path), "--out", str(tmp_path / "o"), "--metric", "eval_mean_reward"]) == 1
+    assert "no usable run with eval_mean_reward" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["--smooth", "0"], ["--smooth", "-2"], ["--smooth", "x"]])
+def test_cli_rejects_a_bad_smoothing_window(eval_sweep, capsys, argv):
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(eval_sweep), *argv])
+    assert exit_info.value.code == 2
+    assert "--smooth" in capsys.readouterr().err
+    assert not (eval_sweep / "figures").exists()  # rejected before any work
+
+
+def test_plot_sweep_rejects_bad_options_before_any_work(eval_sweep):
+    with pytest.raises(ValueError, match="smooth must be a positive int"):
+        plot_sweep(eval_sweep, smooth=0)
+    with pytest.raises(ValueError, match="metric must be one of .* got 'eval'"):
+        plot_sweep(eval_sweep, metric="eval")
+    assert not (eval_sweep / "figures").exists()
 
 
 def test_plot_run_draws_train_and_eval_curves(make_run):

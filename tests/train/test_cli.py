@@ -103,3 +103,11 @@ def test_bad_config_exits_2_with_the_message_and_no_run_folder_files(tmp_path):
     assert proc.returncode == 2
     assert "algo.actor_lr=-1.0 is invalid: must be a finite number > 0" in proc.stderr
     assert not (tmp_path / "metrics.csv").exists()
+
+
+def test_plot_false_skips_the_plot_and_the_run_folder_is_printed_once(tmp_path):
+    proc = _run(tmp_path, "train.episodes=3", "plot=false")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count("run folder:") == 1, proc.stdout
+    assert "plot:" not in proc.stdout and not (tmp_path / "learning_curve.png").exists()
+    assert json.loads((tmp_path / "status.json").read_text())["state"] == "completed"

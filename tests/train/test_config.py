@@ -85,6 +85,8 @@ BAD = [
     (["algo=ddpg_sep", "algo.sep_hidden=0"], r"algo.sep_hidden=0 is invalid"),
     (["algo=ddpg_ad", "algo.descriptor_features=sine"], r"algo.descriptor_features='sine'"),
     (["logger=wandb", "logger.mode=live"], r"logger.mode='live' is invalid: allowed values"),
+    (["logger=wandb", "logger.job_type=3"], r"logger.job_type=3 is invalid: expected a non-emp"),
+    (["plot=maybe"], r"plot='maybe' is invalid: expected true or false"),
     (["+train.episode=5"], r"unknown config key\(s\) \['train.episode'\]"),
     (["+foo=1"], r"unknown config key\(s\) \['foo'\]"),
     (["env.dt=-0.05"], r"env=pde_model with action_dim=4: dt must be > 0, got -0.05"),
@@ -112,3 +114,12 @@ def test_unknown_group_option_names_the_available_ones(group, name):
     with pytest.raises(HydraException, match=rf"Could not find '{group}/{name}'") as err:
         compose_config(f"{group}={name}")
     assert "Available options" in str(err.value)
+
+
+def test_optional_keys_default_and_accept_their_values():
+    spec = validate_config(compose_config(*TINY, "logger=wandb"))
+    assert spec.plot is True and spec.logger["job_type"] is None
+    spec = validate_config(
+        compose_config(*TINY, "logger=wandb", "logger.job_type=fig1", "plot=false")
+    )
+    assert spec.plot is False and spec.logger["job_type"] == "fig1"

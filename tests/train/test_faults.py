@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import warnings
 
 import pytest
@@ -84,6 +86,7 @@ def test_nan_reward_is_caught_before_it_reaches_the_replay(tmp_path, monkeypatch
     _assert_failed(tmp_path, result, "non-finite next/reward at episode 2, step 10", rows=1)
 
 
+@pytest.mark.filterwarnings("error::UserWarning")  # e.g. float() of a loss requiring grad
 def test_nan_loss_names_the_loss_episode_and_update(tmp_path, monkeypatch):
     original = DDPGUpdater._samples
 
@@ -148,3 +151,45 @@ def test_wandb_logger_runs_with_wandb_disabled(tmp_path, monkeypatch):
         result = train(tmp_path, "logger=wandb")
     assert result.state == "completed"
     assert not (tmp_path / "logs").exists()
+
+
+def _fill_disk_after_metrics_rows(monkeypatch, rows: int, status_too: bool = False) -> None:
+    """Every fsync fails with ENOSPC once ``rows`` metrics rows are written (``status_too``:
+    status.json writes fail as well, as on a really full disk)."""
+    real_fsync, write_status = os.fsync, RunFolder.write_status
+
+    def fsync(fd):
+        if os.readlink(f"/proc/self/fd/{fd}").endswith("metrics.csv"):
+            fsync.rows += 1
+        if fsync.rows > rows:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    def status(self, *args, **kwargs):
+        if fsync.rows > rows:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.status))
+        write_status(self, *args, **kwargs)
+
+    fsync.rows = 0
+    monkeypatch.setattr(os, "fsync", fsync)
+    if status_too:
+        monkeypatch.setattr(RunFolder, "write_status", status)
+
+
+def test_disk_full_mid_run_names_the_file_and_marks_the_run_failed(tmp_path, monkeypatch):
+    _fill_disk_after_metrics_rows(monkeypatch, rows=3)
+    metrics = tmp_path / "metrics.csv"
+    with pytest.raises(OSError, match=f"No space left on device: '{metrics}'"):
+        train(tmp_path)
+    status = _status(tmp_path)
+    assert (status["state"], status["episode"]) == ("failed", 3)
+    assert f"No space left on device: '{metrics}'" in status["message"]
+
+
+def test_disk_full_that_blocks_the_status_too_is_said_on_stderr(tmp_path, monkeypatch, capsys):
+    _fill_disk_after_metrics_rows(monkeypatch, rows=3, status_too=True)
+    with pytest.raises(OSError, match="No space left on device"):
+        train(tmp_path)
+    err = capsys.readouterr().err
+    assert f"could not mark the run failed in {tmp_path / 'status.json'}" in err
+    assert _status(tmp_path)["state"] == "running"

@@ -31,7 +31,7 @@ def test_critic_loss_falls_on_a_fixed_replay_batch(algo):
         parts.critic_optim.zero_grad()
         loss.backward()
         parts.critic_optim.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
     assert losses[-1] < 0.1 * losses[0]
     assert all(b <= 1.5 * a for a, b in zip(losses[::10], losses[10::10], strict=False))
 
