@@ -21,7 +21,7 @@ from pdrl.pde.velocity import FaceVelocity, advection_stencil
 METHODS = ("exponential", "euler")
 DTYPES = (torch.float32, torch.float64)
 # CPU: bytes per field, chunk and thread (64 envs at 50 x 50 float32), so that a chunk's few work
-# fields stay in a core's L2 cache (measured fastest on a 2 MB-L2 Xeon; 256 envs: 20 % slower)
+# fields stay in a core's L2 cache (fastest on a 2 MB-L2 Xeon; 32 or 128 envs: 5-20 % slower)
 CPU_CHUNK_BYTES = 640 * 1024
 
 
@@ -240,10 +240,11 @@ class ConvectionDiffusionSolver(nn.Module):
         """
         scale = self._check_inputs(T, source, velocity_scale)
         if self.method == "exponential":
-            out = self._exponential(T, source, scale)
+            out, checksum = self._exponential(T, source, scale)
         else:
             out = self._euler(T, source, scale)
-        if self.check_output and not bool(torch.isfinite(out.sum())):
+            checksum = out.sum() if self.check_output else None
+        if checksum is not None and not bool(torch.isfinite(checksum)):
             check_finite(T, "T")
             if source is not None:
                 check_finite(source, "source")
@@ -310,8 +311,12 @@ class ConvectionDiffusionSolver(nn.Module):
 
     def _exponential(
         self, T: torch.Tensor, source: torch.Tensor | None, scale: torch.Tensor | None
-    ) -> torch.Tensor:
-        """Flatten the batch, transform a shared source once, step chunk by chunk."""
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Flatten the batch, transform a shared source once, step chunk by chunk.
+
+        Returns ``T_next`` and, if ``check_output``, the sum of its entries (summed chunk by
+        chunk while each is in cache; non-finite iff some entry is, barring overflow).
+        """
         h, w = self.grid.shape
         flat_T = T.reshape(-1, h, w)
         out = _fresh_like(T)
@@ -326,9 +331,10 @@ class ConvectionDiffusionSolver(nn.Module):
             source = source.expand(T.shape).reshape(-1, h, w)
         if scale is not None:
             scale = scale.expand(*T.shape[:-2], 1, 1).reshape(-1, 1, 1)
-        chunk = batch
+        chunk = max(1, batch)
         if T.device.type == "cpu":  # each intra-op thread gets about CPU_CHUNK_BYTES per field
             chunk = max(1, CPU_CHUNK_BYTES * torch.get_num_threads() // (h * w * T.element_size()))
+        sums = []
         for lo in range(0, batch, chunk):
             hi = min(lo + chunk, batch)
             self._step_chunk(
@@ -338,7 +344,11 @@ class ConvectionDiffusionSolver(nn.Module):
                 None if scale is None else scale[lo:hi],
                 flat_out[lo:hi],
             )
-        return out
+            if self.check_output:
+                sums.append(flat_out[lo:hi].sum())
+        if not self.check_output:
+            return out, None
+        return out, torch.stack(sums).sum() if sums else out.sum()
 
     def _step_chunk(
         self,
