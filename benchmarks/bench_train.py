@@ -34,6 +34,7 @@ from pdrl.train.components import (
     REPLAY_KEYS,
     DDPGUpdater,
     build_components,
+    layout_descriptors,
     make_collector,
 )
 
@@ -71,8 +72,7 @@ def measure(env: str, k: int, algo: str, updates: int) -> dict[str, float]:
         step_s.append((time.perf_counter() - t0) / batch.numel())
         parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
     collector.shutdown()
-    desc = batch.get("action_descriptors").reshape(-1, k, 2)[0]
-    upd = DDPGUpdater(parts, descriptors=desc)
+    upd = DDPGUpdater(parts, descriptors=layout_descriptors(batch))
     upd.update(16, episode=1)  # warm-up
     best: dict[str, float] | None = None
     for _ in range(3):

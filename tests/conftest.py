@@ -1,4 +1,4 @@
-"""Suite-wide settings: no network, no wandb uploads, deterministic small thread pools."""
+"""Suite-wide settings: no network, no wandb uploads, full Hydra errors, headless plots."""
 
 import os
 

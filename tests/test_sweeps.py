@@ -52,7 +52,7 @@ def test_experiment_configs_define_the_paper_grids(experiment):
     assert list(cfg["hydra"]["sweeper"]["params"])[0] == "seed"  # whole seeds first
     assert "joblib" in cfg["hydra"]["launcher"]["_target_"].lower()
     if experiment != "smoke":
-        assert episodes(cfg) == 200
+        assert cfg["train"]["episodes"] == 200
 
 
 def test_slurm_launcher_keys_are_overridable():
@@ -68,11 +68,6 @@ def test_slurm_launcher_keys_are_overridable():
     assert launcher["_target_"].endswith("SlurmLauncher")
     assert (launcher["partition"], launcher["timeout_min"]) == ("gpu", 30)
     assert (launcher["cpus_per_task"], launcher["gpus_per_node"]) == (4, 1)
-
-
-def episodes(cfg: dict) -> int:
-    """Training episodes per run in a composed config."""
-    return cfg["train"]["episodes"]
 
 
 def run_sweep(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:

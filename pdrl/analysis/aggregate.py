@@ -190,8 +190,9 @@ def final_performance(
         full = ~np.isnan(window).any(axis=1)
         per_seed = window[full].mean(axis=1)
         mean, se, n = mean_and_se(per_seed[:, None])
-        seeds = tuple(r.seed for r, ok in zip(cell_runs, full, strict=True) if ok)
-        times = [_run_time(r) for r, ok in zip(cell_runs, full, strict=True) if ok]
+        kept = [r for r, ok in zip(cell_runs, full, strict=True) if ok]
+        seeds = tuple(r.seed for r in kept)
+        times = [_run_time(r) for r in kept]
         run_time = float(np.nanmean(times)) if np.isfinite(times).any() else float("nan")
         rows.append(
             FinalPerformance(

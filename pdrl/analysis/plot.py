@@ -242,16 +242,13 @@ def main(argv: list[str] | None = None) -> int:
         help="also average runs that are still running or stopped early (not failed ones)",
     )
     args = parser.parse_args(argv)
-    if args.smooth < 1:
-        parser.error(
-            f"--smooth must be a positive number of episodes (1 = none), got {args.smooth}"
-        )
-    if args.last < 1:
-        parser.error(f"--last must be a positive number of episodes, got {args.last}")
-    if args.last_evals < 1:
-        parser.error(
-            f"--last-evals must be a positive number of evaluations, got {args.last_evals}"
-        )
+    for flag, value, unit in (
+        ("--smooth", args.smooth, "episodes (1 = none)"),
+        ("--last", args.last, "episodes"),
+        ("--last-evals", args.last_evals, "evaluations"),
+    ):
+        if value < 1:
+            parser.error(f"{flag} must be a positive number of {unit}, got {value}")
     try:
         sweep_dir = latest_sweep(args.latest) if args.latest else Path(args.sweep_dir)
         written = plot_sweep(

@@ -33,8 +33,7 @@ from torchrl.envs import EnvBase
 
 from pdrl.envs.actuators import ADAPTERS, Layout, layout_for, make_adapter
 from pdrl.pde import ConvectionDiffusionSolver, FaceVelocity, Grid
-
-SOLVER_METHODS = ("exponential", "euler")
+from pdrl.pde.solver import METHODS as SOLVER_METHODS
 
 _MASK64 = (1 << 64) - 1
 
@@ -72,6 +71,20 @@ def check_int(name: str, value: object, *, low: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
     return value
+
+
+def check_margin(name: str, value: object) -> float:
+    """Validate a margin of the unit square, in ``[0, 0.5)``."""
+    value = check_number(name, value, low=0.0)
+    if value >= 0.5:
+        raise ValueError(f"{name} must be in [0, 0.5), got {value}")
+    return value
+
+
+def check_order(low_name: str, low: float, high_name: str, high: float) -> None:
+    """Raise ValueError unless ``high >= low`` (two already validated constants)."""
+    if high < low:
+        raise ValueError(f"{high_name}={high} must be >= {low_name}={low}")
 
 
 def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
@@ -171,6 +184,9 @@ class FieldControlEnv(EnvBase):
         self._adapter_kind = adapter
         self._adapter_sigma = adapter_sigma
         self.register_buffer("_field", torch.zeros(num_envs, *grid.shape, device=self.device))
+        centres = grid.cell_centres(self.device, torch.float32)  # cell-centre x (W,) and y (H,)
+        self.register_buffer("_x", centres[0, :, 0].contiguous())
+        self.register_buffer("_y", centres[:, 0, 1].contiguous())
         self.register_buffer("_steps", torch.zeros(num_envs, dtype=torch.long, device=self.device))
         self._episodes = [0] * num_envs
         self._generator = torch.Generator(device="cpu")

@@ -20,7 +20,13 @@ from torch import Tensor
 from torchrl.data import Categorical, TensorSpec
 
 from pdrl.envs.actuators import Layout
-from pdrl.envs.base import FieldControlEnv, check_int, check_number
+from pdrl.envs.base import (
+    FieldControlEnv,
+    check_int,
+    check_margin,
+    check_number,
+    check_order,
+)
 from pdrl.envs.sources import gaussian_bumps, reflect_unit
 from pdrl.pde import Grid, circulation_velocity
 
@@ -108,11 +114,8 @@ class HeatInvaderEnv(FieldControlEnv):
         self.invader_speed = check_number("invader_speed", invader_speed, low=0.0)
         self.min_invaders = check_int("min_invaders", min_invaders, low=0)
         self.max_invaders = check_int("max_invaders", max_invaders)
-        if max_invaders < min_invaders:
-            raise ValueError(f"max_invaders={max_invaders} must be >= min_invaders={min_invaders}")
-        self.invader_margin = check_number("invader_margin", invader_margin, low=0.0)
-        if invader_margin >= 0.5:
-            raise ValueError(f"invader_margin must be in [0, 0.5), got {invader_margin}")
+        check_order("min_invaders", min_invaders, "max_invaders", max_invaders)
+        self.invader_margin = check_margin("invader_margin", invader_margin)
         self.EPISODE_DRAWS = 1 + 3 * self.max_invaders  # count; (x, y, heading) per invader
         grid = Grid(grid_size, grid_size)
         super().__init__(
@@ -132,9 +135,6 @@ class HeatInvaderEnv(FieldControlEnv):
             layout=layout,
             first_env_index=first_env_index,
         )
-        centres = grid.cell_centres(self.device, torch.float32)
-        self.register_buffer("_x", centres[0, :, 0].contiguous())
-        self.register_buffer("_y", centres[:, 0, 1].contiguous())
         b, m = self.num_envs, self.max_invaders
         self.register_buffer("_start", torch.zeros(b, m, 2, device=self.device))
         self.register_buffer("_velocity", torch.zeros(b, m, 2, device=self.device))

@@ -14,7 +14,13 @@ import torch
 from torch import Tensor
 
 from pdrl.envs.actuators import Layout
-from pdrl.envs.base import FieldControlEnv, check_int, check_number
+from pdrl.envs.base import (
+    FieldControlEnv,
+    check_int,
+    check_margin,
+    check_number,
+    check_order,
+)
 from pdrl.envs.sources import gaussian_bumps
 from pdrl.pde import Grid
 
@@ -101,13 +107,8 @@ class PDEModelEnv(FieldControlEnv):
         self.bump_amplitude = check_number("bump_amplitude", bump_amplitude, low=0.0)
         self.bump_width_min = check_number("bump_width_min", bump_width_min, positive=True)
         self.bump_width_max = check_number("bump_width_max", bump_width_max, positive=True)
-        if bump_width_max < bump_width_min:
-            raise ValueError(
-                f"bump_width_max={bump_width_max} must be >= bump_width_min={bump_width_min}"
-            )
-        self.bump_margin = check_number("bump_margin", bump_margin, low=0.0)
-        if bump_margin >= 0.5:
-            raise ValueError(f"bump_margin must be in [0, 0.5), got {bump_margin}")
+        check_order("bump_width_min", bump_width_min, "bump_width_max", bump_width_max)
+        self.bump_margin = check_margin("bump_margin", bump_margin)
         self.EPISODE_DRAWS = 2 * 4 * self.num_bumps
         super().__init__(
             grid=Grid(grid_size, grid_size),
@@ -126,9 +127,6 @@ class PDEModelEnv(FieldControlEnv):
             layout=layout,
             first_env_index=first_env_index,
         )
-        centres = self.solver.grid.cell_centres(self.device, torch.float32)
-        self.register_buffer("_x", centres[0, :, 0].contiguous())
-        self.register_buffer("_y", centres[:, 0, 1].contiguous())
         self.register_buffer("_disturbance", torch.zeros_like(self._field))
 
     @property

@@ -112,7 +112,7 @@ def circulation_velocity(
     psi = yc[:, None] * xc[None, :]  # (H+1, W+1) at the corners
     u = (psi[1:, :] - psi[:-1, :]) / grid.dy  # (H, W+1)
     v = -(psi[:, 1:] - psi[:, :-1]) / grid.dx  # (H+1, W)
-    scale = peak_speed / float(torch.maximum(u.abs().max(), v.abs().max()))
+    scale = peak_speed / float(FaceVelocity(u, v).max_abs())
     dtype = torch.float32 if dtype is None else dtype
     return FaceVelocity((u * scale).to(device, dtype), (v * scale).to(device, dtype))
 

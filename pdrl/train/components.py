@@ -12,6 +12,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
@@ -90,6 +91,8 @@ class Components:
     critic_optim: torch.optim.Optimizer
     replay: ReplayBuffer
     uses_descriptors: bool
+    field_shape: tuple[int, int]
+    descriptor_dim: int
     frames_per_episode: int
     batch_size: int
     device: str
@@ -153,10 +156,19 @@ def build_components(spec: RunSpec) -> Components:
         critic_optim=critic_optim,
         replay=replay,
         uses_descriptors=spec.algo.name == "ddpg_ad",
+        field_shape=field_shape,
+        descriptor_dim=descriptor_dim,
         frames_per_episode=frames,
         batch_size=spec.algo.batch_size,
         device=spec.device,
     )
+
+
+def layout_descriptors(batch: TensorDictBase) -> torch.Tensor:
+    """The ``(k, p)`` action descriptors of a collected batch (one layout: the same in every
+    env and step), as a standalone tensor for :attr:`DDPGUpdater.descriptors`."""
+    desc = batch.get(DESCRIPTOR_KEY)
+    return desc.reshape(-1, *desc.shape[-2:])[0].clone()
 
 
 def make_collector(parts: Components, episodes: int, random_episodes: int = 0) -> Collector:
@@ -220,8 +232,8 @@ class DDPGUpdater:
         update whose loss is non-finite, naming the loss, the episode and the update count.
         """
         p, tm = self.parts, self.timings
-        critic_sum = torch.zeros(())
-        actor_sum = torch.zeros(())
+        critic_sum = torch.zeros((), device=p.device)
+        actor_sum = torch.zeros((), device=p.device)
         clock = time.perf_counter
         samples = self._samples(n)
         for _ in range(n):

@@ -37,7 +37,6 @@ from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
 from pdrl.agents import noise_sigma
-from pdrl.agents.factory import DESCRIPTOR_KEY
 from pdrl.agents.io import actor_payload
 from pdrl.config import ConfigError, RunSpec
 from pdrl.train.checkpoint import FORMAT, ReplayJournal, load_checkpoint, save_checkpoint
@@ -46,6 +45,7 @@ from pdrl.train.components import (
     Components,
     DDPGUpdater,
     build_components,
+    layout_descriptors,
     make_collector,
 )
 from pdrl.train.evaluate import evaluate
@@ -308,8 +308,7 @@ class Trainer:
         p = self.parts
         flat = batch.reshape(-1).select(*REPLAY_KEYS)
         if upd.descriptors is None and p.uses_descriptors:
-            desc = batch.get(DESCRIPTOR_KEY)
-            upd.descriptors = desc.reshape(-1, *desc.shape[-2:])[0].clone()
+            upd.descriptors = layout_descriptors(batch)
         journal.write(n, flat.cpu())
         p.replay.extend(flat)
 
@@ -332,10 +331,8 @@ class Trainer:
 
     def _finish(self, total: int) -> TrainResult:
         spec, folder, p = self.spec, self.folder, self.parts
-        field_shape = tuple(p.env.observation_spec["observation"].shape[-2:])
-        descriptor_dim = p.env.observation_spec[DESCRIPTOR_KEY].shape[-1]
         payload = actor_payload(
-            p.actor, spec.algo.name, field_shape, p.env.action_spec, spec.model, descriptor_dim
+            p.actor, spec.algo.name, p.field_shape, p.env.action_spec, spec.model, p.descriptor_dim
         )
         atomic_torch_save(payload, folder.actor)
         msg = f"completed {total} episodes"

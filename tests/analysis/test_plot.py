@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 
@@ -15,6 +16,8 @@ from pdrl.analysis.plot import main, plot_run, plot_sweep
 from pdrl.analysis.runs import RunLoadError
 
 EPISODES = 30
+STOPPED_AT = 12  # episodes the stopped run wrote
+LAST = 20  # plot_sweep's default final window
 ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
 
 
@@ -30,10 +33,9 @@ def damaged_sweep(tmp_path, make_run):
                 make_run("pde_model", k, algo, seed, curve.tolist(), root=root)
     truncated = root / "pde_model/k9/ddpg/seed1"
     metrics = (truncated / "metrics.csv").read_text().splitlines()
-    (truncated / "metrics.csv").write_text("\n".join(metrics[:13]) + "\n")  # 12 episodes
-    (truncated / "status.json").write_text(
-        '{"state": "running", "episode": 12, "total_episodes": 30, "message": ""}'
-    )
+    (truncated / "metrics.csv").write_text("\n".join(metrics[: 1 + STOPPED_AT]) + "\n")
+    status = {"state": "running", "episode": STOPPED_AT, "total_episodes": EPISODES, "message": ""}
+    (truncated / "status.json").write_text(json.dumps(status))
     corrupt = root / "pde_model/k9/ddpg/seed2"
     (corrupt / "metrics.csv").write_text("episode,mean_reward\n1,-0.5\n2,oops\n3,-0.4\n")
     return root
@@ -66,15 +68,15 @@ def test_damaged_sweep_still_plots_and_reports_both_bad_runs(damaged_sweep):
     assert rows[("9", "ddpg")]["se"] == "nan"
     assert rows[("4", "ddpg_ad")]["n_seeds"] == "3"
     assert (rows[("4", "ddpg_ad")]["first_episode"], rows[("4", "ddpg_ad")]["last_episode"]) == (
-        "11",
-        "30",
+        str(EPISODES - LAST + 1),
+        str(EPISODES),
     )
     assert rows[("4", "ddpg_ad")]["label"] == "DDPG with Action Descriptors"
     assert float(rows[("4", "ddpg_ad")]["run_time_s"]) == pytest.approx(0.01 * EPISODES)
 
     excluded = {r["run"]: r["reason"] for r in _read_csv(out / "excluded.csv")}
     assert set(excluded) == {"pde_model/k9/ddpg/seed1", "pde_model/k9/ddpg/seed2"}
-    assert "12/30 episodes" in excluded["pde_model/k9/ddpg/seed1"]
+    assert f"{STOPPED_AT}/{EPISODES} episodes" in excluded["pde_model/k9/ddpg/seed1"]
     assert "data row 2" in excluded["pde_model/k9/ddpg/seed2"]
 
     md = (out / "summary.md").read_text()

@@ -42,9 +42,10 @@ def test_pde_model_cancelling_the_disturbance_steers_to_zero():
         energies.append(-_step(env, -env.disturbance.flatten(1))["reward"])
     energies = torch.cat(energies, -1)
     assert (energies[:, 1:] < energies[:, :-1]).all()
-    dx = 1 / 6
+    dx = env.solver.grid.dx  # 1 / 6
     lambda_1 = 2 * (2 / dx**2) * (1 - math.cos(math.pi * dx))  # cell-centred, T = 0 on faces
-    bound = math.exp(-2 * 0.1 * lambda_1 * 29 * 0.05)
+    elapsed = (energies.shape[-1] - 1) * env.dt
+    bound = math.exp(-2 * env.diffusivity * lambda_1 * elapsed)
     assert (energies[:, -1] <= energies[:, 0] * bound * (1 + 1e-4)).all()
 
 

@@ -7,7 +7,7 @@ from pde_helpers import F64, random_wall_tangent_flow, rel_l2, smooth_field
 import pdrl.pde.solver as solver_module
 from pdrl.pde import ConvectionDiffusionSolver, Grid, circulation_velocity
 
-METHODS = ["exponential", "euler"]
+METHODS = solver_module.METHODS
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
 

@@ -8,6 +8,7 @@ cost is dominated by the interpreter start (~3-7 s on a shared 2-core machine).
 from __future__ import annotations
 
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -149,16 +150,14 @@ def same_weights(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool
     return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
-def compose(*extra: str, base: Sequence[str] = TINY) -> dict[str, Any]:
+def compose(*extra: str) -> dict[str, Any]:
     """The resolved config a ``python -m pdrl.run <overrides>`` would get, as a plain dict."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from omegaconf import OmegaConf
 
-    keys = {e.split("=", 1)[0].lstrip("+") for e in extra}
-    chosen = [o for o in base if o.split("=", 1)[0] not in keys] + list(extra)
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-        cfg = hydra_compose(config_name="config", overrides=chosen)
+        cfg = hydra_compose(config_name="config", overrides=overrides(*extra))
     return OmegaConf.to_container(cfg, resolve=True)
 
 
@@ -179,8 +178,6 @@ def train_in_process(run_dir: Path, *extra: str):
 
 
 def status(run_dir: Path) -> dict[str, Any]:
-    import json
-
     return json.loads((run_dir / "status.json").read_text())
 
 

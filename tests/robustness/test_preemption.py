@@ -47,13 +47,11 @@ def test_sigkill_at_five_instants_then_resume_equals_uninterrupted_run(baseline,
     reference = curve(baseline)
     assert len(reference) == EPISODES
     run, log = tmp_path / "run", tmp_path / "run.log"
-    kills = resumes = 0
 
     # 1. a hard kill at whatever instant the run is at, after a couple of episodes
     child = Child(cli(run), log)
     child.wait_until("2 episodes", lambda: len(metrics_rows(run)) >= 2)
     child.kill()
-    kills += 1
     assert_consistent_prefix(run, reference, "kill after 2 episodes")
 
     # 2-5. frozen at an exact file operation, then SIGKILLed (each run resumes the last one)
@@ -71,8 +69,6 @@ def test_sigkill_at_five_instants_then_resume_equals_uninterrupted_run(baseline,
         if stall.startswith("replace:checkpoint.pt:"):
             assert not (run / "checkpoint.pt").exists() and (run / "checkpoint.prev.pt").exists()
         child.kill()
-        kills += 1
-        resumes += 1
         assert "resumed from" in child.output(), child.output()
         if stall.startswith("fsync:checkpoint"):  # a torn temp file, as a kill mid-write leaves
             tmp = run / "checkpoint.pt.new.tmp"
@@ -85,7 +81,6 @@ def test_sigkill_at_five_instants_then_resume_equals_uninterrupted_run(baseline,
     prev_episode = checkpoint_episode(run / "checkpoint.prev.pt")
     ckpt.write_bytes(ckpt.read_bytes()[: ckpt.stat().st_size // 2])
     rc, out = run_cli(run, log=log)
-    resumes += 1
     assert rc == 0, out
     assert "checkpoint.pt is corrupt" in out or f"{ckpt} is corrupt" in out, out
     assert f"resumed from checkpoint.prev.pt at episode {prev_episode}" in out, out
@@ -97,7 +92,6 @@ def test_sigkill_at_five_instants_then_resume_equals_uninterrupted_run(baseline,
     assert episodes == list(range(1, EPISODES + 1))
     assert curve(run) == reference
     assert same_weights(actor_weights(run), actor_weights(baseline))
-    assert (kills, resumes) == (5, 5)
 
 
 def test_sigterm_writes_a_final_checkpoint_and_the_run_resumes(baseline, tmp_path):

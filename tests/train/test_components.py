@@ -70,7 +70,7 @@ def test_metrics_truncation_keeps_checkpointed_rows_and_drops_torn_lines(tmp_pat
     lines = folder.metrics.read_text().splitlines()
     assert lines[0] == ",".join(METRICS_HEADER)
     assert [line.split(",")[0] for line in lines[1:]] == ["1", "2", "3"]
-    assert lines[1] == "1,10,-0.5,,,,,"  # empty cells for absent values
+    assert lines[1] == "1,10,-0.5" + "," * (len(METRICS_HEADER) - 3)  # absent values: empty
 
 
 def test_chunked_replay_sampling_gives_batch_size_minibatches_without_warnings():
