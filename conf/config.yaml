@@ -7,6 +7,7 @@ defaults:
   - algo: ddpg_ad       # ddpg | ddpg_sep | ddpg_ad
   - logger: wandb       # wandb (offline by default) | csv | none
   - _self_
+  - agent_defaults: ${env}  # per-env agent settings (conf/agent_defaults/<env>.yaml)
 
 action_dim: 36          # k: pde_model d*d (36, 100, 256); heat_invader 25, 50, 100, 200
 seed: 0                 # seeds networks, noise, replay sampling and the training episodes
@@ -19,6 +20,9 @@ model:                  # (ours) shared by the three actors and the critic (pape
   hidden: 128           # encoder width h, critic hidden width
   encoder_layers: 2     # depth of the MLP encoder
   head_hidden: 32       # first head layer of ddpg / ddpg_ad (ddpg_sep: algo.sep_hidden)
+  critic: field         # field: Q on [T, A(u)], shared across space | concat: DDPG's flat critic
+  critic_channels: 16   # feature channels of the field critic
+  initial_action: null  # action the actors start near (action units); null = the mid-action
 
 train:
   episodes: 200         # paper: 200 episodes of 50 steps

@@ -9,6 +9,12 @@ Each controller is a TorchRL-style policy: ``policy(td) -> td`` writing ``"actio
 - :class:`ProportionalController` — ``u_i = clip(-gain * (mean_{z in A_i} T(z) - setpoint))``,
   the region-mean temperature fed back through each actuator's own region (on Heat Invader
   ``u <= 0``, so it cools exactly the regions above the setpoint).
+- :func:`best_constant` — the constant action value with the best mean reward on TUNING
+  episodes (env seed ``seed + TUNING_SEED_OFFSET``), grid-searched in one batched rollout.
+
+:func:`reference_scores` scores zero, best-constant and proportional control on the same
+evaluation episodes as :func:`pdrl.train.evaluate.evaluate` (the numbers a training run is
+compared with).
 
 ``python -m pdrl.baselines`` prints the mean reward per step (the paper's y axis) over a fixed
 set of seeded episodes for each controller, env and paper action dimension.
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
 
 import torch
 from tensordict import TensorDictBase
@@ -31,6 +38,11 @@ from pdrl.envs.base import FieldControlEnv
 #: Heat Invader 2 (saturates at ``u = -0.5`` for region means above 0.25).
 DEFAULT_GAINS = {"pde_model": 10.0, "heat_invader": 2.0}
 PAPER_ACTION_DIMS = {"pde_model": (36, 100, 256), "heat_invader": (25, 50, 100, 200)}
+#: The best constant is tuned on the episodes of env seed ``seed + TUNING_SEED_OFFSET``, not on
+#: the evaluation episodes of ``seed``.
+TUNING_SEED_OFFSET = 1
+#: Number of evenly spaced candidate values in ``[ACTION_LOW, ACTION_HIGH]`` for the best constant.
+CONSTANT_GRID_SIZE = 21
 
 
 def region_means(field: Tensor, labels: Tensor, k: int) -> Tensor:
@@ -92,24 +104,141 @@ def proportional(env: FieldControlEnv, gain: float | None = None) -> Proportiona
     return ProportionalController(env, gain)
 
 
+class _ConstantGrid:
+    """Policy for a batch of ``len(values) * episodes`` envs: env ``j * episodes + i`` holds
+    ``values[j]`` on every actuator."""
+
+    def __init__(self, env: FieldControlEnv, values: Tensor, episodes: int) -> None:
+        per_env = values.to(env.device, torch.float32).repeat_interleave(episodes)
+        self.action = per_env[:, None].expand(-1, env.action_dim).contiguous()
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        td.set("action", self.action)
+        return td
+
+
+def _check_count(name: str, value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    return value
+
+
+def best_constant(
+    name: str,
+    action_dim: int,
+    *,
+    episodes: int,
+    seed: int,
+    device: str = "cpu",
+    values: Sequence[float] | None = None,
+    **env_constants,
+) -> float:
+    """The constant action value ``c`` (``u_i = c`` for all ``i``) with the best mean reward
+    per step on ``episodes`` TUNING episodes (env seed ``seed + TUNING_SEED_OFFSET``).
+
+    Every candidate runs on the same episodes, all in one batched rollout of
+    ``len(values) * episodes`` envs; a tie goes to the first candidate.
+
+    Args:
+        values: the candidates (action units), default :data:`CONSTANT_GRID_SIZE` values evenly
+            spanning ``[ACTION_LOW, ACTION_HIGH]``.
+        env_constants: overrides of the env's constants (see :func:`pdrl.envs.make_env`).
+    """
+    episodes = _check_count("episodes", episodes)
+    low, high = ENVS[name].ACTION_LOW, ENVS[name].ACTION_HIGH
+    if values is None:
+        grid = torch.linspace(low, high, CONSTANT_GRID_SIZE, dtype=torch.float64)
+    else:
+        grid = torch.as_tensor(values, dtype=torch.float64).flatten()
+        if grid.numel() == 0 or not bool(torch.isfinite(grid).all()):
+            raise ValueError(
+                f"values must be a non-empty sequence of finite numbers, got {values!r}"
+            )
+    env = make_env(
+        name,
+        action_dim,
+        num_envs=grid.numel() * episodes,
+        device=device,
+        seed=seed + TUNING_SEED_OFFSET,
+        **env_constants,
+    )
+    env.set_episode_period(episodes)
+    rewards = mean_reward_per_step(env, _ConstantGrid(env, grid, episodes))
+    return float(grid[int(rewards.view(-1, episodes).mean(-1).argmax())])
+
+
+def reference_scores(
+    name: str,
+    action_dim: int,
+    *,
+    episodes: int,
+    seed: int,
+    device: str = "cpu",
+    env_constants: dict | None = None,
+) -> dict[str, float]:
+    """Mean reward per step of the reference controllers on the evaluation episodes.
+
+    The episodes are those :func:`pdrl.train.evaluate.evaluate` scores for ``seed`` on an env
+    of ``num_envs=episodes``: ``env.set_seed(seed)`` then one rollout of ``horizon`` steps.
+    Keys: ``"zero"``, ``"best_constant"`` (tuned by :func:`best_constant` on other episodes),
+    ``"proportional"`` (default gain) and ``"best_constant_value"`` (the chosen ``u``, action
+    units). Uses no global RNG.
+    """
+    env_constants = dict(env_constants or {})
+    value = best_constant(
+        name, action_dim, episodes=episodes, seed=seed, device=device, **env_constants
+    )
+    env = make_env(name, action_dim, num_envs=episodes, device=device, seed=seed, **env_constants)
+    policies = {
+        "zero": zero_action(env),
+        "best_constant": ConstantAction(env, value),
+        "proportional": proportional(env),
+    }
+    scores = {label: score(env, policy, seed) for label, policy in policies.items()}
+    scores["best_constant_value"] = value
+    return scores
+
+
 BASELINES = {"zero": zero_action, "max_cooling": max_cooling, "proportional": proportional}
 
 
 @torch.no_grad()
 def mean_reward_per_step(env: FieldControlEnv, policy) -> Tensor:
     """Run one episode in each of the env's ``num_envs`` slots from a fresh reset; returns the
-    mean reward per step of each episode, ``(num_envs,)``."""
-    td = env.rollout(env.horizon, policy, auto_reset=True, break_when_any_done=False)
-    return td.get(("next", "reward")).mean(dim=(-2, -1))
+    mean reward per step of each episode, ``(num_envs,)``.
+
+    The same steps as ``env.rollout(env.horizon, policy)``, without stacking the trajectory
+    (only the rewards are kept, so large batches stay cheap).
+    """
+    td = env.reset()
+    total = torch.zeros(env.num_envs, device=env.device)
+    for _ in range(env.horizon):
+        td = env.step(policy(td))
+        total += td.get(("next", "reward")).squeeze(-1)
+        td = td.get("next")
+    return total / env.horizon
+
+
+def score(env: FieldControlEnv, policy, seed: int) -> float:
+    """Mean reward per step of ``policy`` on the env's ``num_envs`` episodes of ``seed``.
+
+    The episodes :func:`pdrl.train.evaluate.evaluate` scores (``env.set_seed(seed)``, then one
+    episode per env from a fresh reset); uses no global RNG.
+    """
+    env.set_seed(seed)
+    return float(mean_reward_per_step(env, policy).mean())
 
 
 def evaluate(
     name: str, action_dim: int, episodes: int = 16, seed: int = 0, device: str = "cpu", **kw
 ) -> dict[str, Tensor]:
-    """Per-episode mean reward per step of every baseline on ``episodes`` seeded episodes
-    (the same episodes for every controller)."""
+    """Per-episode mean reward per step of every baseline (:data:`BASELINES`, then
+    ``"best_constant"``, tuned on other episodes by :func:`best_constant`) on ``episodes``
+    seeded episodes (the same episodes for every controller)."""
+    value = best_constant(name, action_dim, episodes=episodes, seed=seed, device=device, **kw)
+    builders = {**BASELINES, "best_constant": lambda env: ConstantAction(env, value)}
     out = {}
-    for label, build in BASELINES.items():
+    for label, build in builders.items():
         env = make_env(name, action_dim, num_envs=episodes, device=device, seed=seed, **kw)
         out[label] = mean_reward_per_step(env, build(env)).cpu()
     return out
@@ -124,9 +253,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--action-dim", type=int, nargs="*", default=None, help="default: the paper's dims"
     )
+    parser.add_argument(
+        "--bptt",
+        type=int,
+        default=0,
+        metavar="ITERATIONS",
+        help="also train the BPTT reference (pdrl.bptt) for this many iterations and score it "
+        "on the same episodes (minutes per row on a CPU; default 0: skip)",
+    )
     args = parser.parse_args(argv)
+    if args.bptt < 0:
+        parser.error(f"--bptt must be >= 0, got {args.bptt}")
     print(f"mean reward per step, mean ± s.e. over {args.episodes} episodes, seed {args.seed}")
-    print(f"{'env':<13} {'k':>4} " + " ".join(f"{b:>16}" for b in BASELINES))
+    labels = (*BASELINES, "best_constant")
+    print(f"{'env':<13} {'k':>4} " + " ".join(f"{b:>16}" for b in labels))
     for name in args.env:
         for k in args.action_dim or PAPER_ACTION_DIMS[name]:
             scores = evaluate(name, k, args.episodes, args.seed, args.device)
@@ -135,6 +275,21 @@ def main(argv: list[str] | None = None) -> None:
                 se = r.std() / math.sqrt(len(r)) if len(r) > 1 else float("nan")
                 cells.append(f"{r.mean():>8.4f} ± {se:.4f}")
             print(f"{name:<13} {k:>4} " + " ".join(f"{c:>16}" for c in cells))
+            if args.bptt:
+                from pdrl.bptt import train_bptt  # pdrl.bptt imports this module
+
+                result = train_bptt(  # trained on other episodes than the scored ones
+                    name,
+                    k,
+                    model=None,
+                    iterations=args.bptt,
+                    seed=args.seed + TUNING_SEED_OFFSET,
+                    eval_seed=args.seed,
+                    eval_episodes=args.episodes,
+                    device=args.device,
+                    progress=False,
+                )
+                print(f"{'':<13} {k:>4}   bptt ({args.bptt} iterations): {result.score:.4f}")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import torch
 
 from pdrl.agents import ALGO_NAMES, ModelConfig
 from pdrl.agents.actors import DESCRIPTOR_FEATURES
+from pdrl.agents.critic import CRITIC_KINDS
 from pdrl.agents.encoders import ENCODER_KINDS
 from pdrl.agents.exploration import NOISE_KINDS
 
@@ -38,6 +39,7 @@ class NoiseSpec:
     anneal_episodes: int
     ou_theta: float
     ou_dt: float
+    correlation_length: float
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,7 @@ class AlgoSpec:
     buffer_size: int
     updates_per_step: float
     warmup_episodes: int
+    reward_scale: float
     noise: NoiseSpec
 
 
@@ -218,7 +221,14 @@ def _algo(r: _Reader) -> tuple[AlgoSpec, dict[str, Any]]:
         anneal_episodes=r.int("algo.noise.anneal_episodes", low=1),
         ou_theta=r.float("algo.noise.ou_theta", gt=0.0),
         ou_dt=r.float("algo.noise.ou_dt", gt=0.0),
+        correlation_length=r.float("algo.noise.correlation_length", ge=0.0),
     )
+    if noise.correlation_length > 0 and noise_kind != "gaussian":
+        raise ConfigError(
+            f"algo.noise.correlation_length={noise.correlation_length!r} is invalid with "
+            f"algo.noise.kind={noise_kind!r}: spatially correlated noise is Gaussian only "
+            "(use 0 with ou)"
+        )
     batch_size = r.int("algo.batch_size", low=1)
     spec = AlgoSpec(
         name=name,
@@ -230,6 +240,7 @@ def _algo(r: _Reader) -> tuple[AlgoSpec, dict[str, Any]]:
         buffer_size=r.int("algo.buffer_size", low=batch_size),
         updates_per_step=r.float("algo.updates_per_step", gt=0.0),
         warmup_episodes=r.int("algo.warmup_episodes", low=0),
+        reward_scale=r.float("algo.reward_scale", gt=0.0),
         noise=noise,
     )
     extra: dict[str, Any] = {}
@@ -238,6 +249,7 @@ def _algo(r: _Reader) -> tuple[AlgoSpec, dict[str, Any]]:
     if name == "ddpg_ad":
         extra["descriptor_features"] = r.choice("algo.descriptor_features", DESCRIPTOR_FEATURES)
         extra["fourier_freqs"] = r.int("algo.fourier_freqs", low=1)
+        extra["local_channels"] = r.int("algo.local_channels", low=0)
     return spec, extra
 
 
@@ -257,7 +269,9 @@ def _logger(r: _Reader) -> dict[str, Any]:
     return out
 
 
-def _env(r: _Reader, action_dim: int) -> tuple[str, dict[str, Any], int]:
+def _env(
+    r: _Reader, action_dim: int, initial_action: float | None
+) -> tuple[str, dict[str, Any], int]:
     from pdrl.envs import ENV_NAMES, make_env
 
     env_cfg = r.raw("env")
@@ -270,9 +284,23 @@ def _env(r: _Reader, action_dim: int) -> tuple[str, dict[str, Any], int]:
     except (ValueError, TypeError) as err:
         raise ConfigError(f"env={name} with action_dim={action_dim}: {err}") from None
     horizon = int(env.horizon)
+    low, high = env.ACTION_LOW, env.ACTION_HIGH
     env.close()
+    if initial_action is not None and not low < initial_action < high:
+        raise ConfigError(
+            f"model.initial_action={initial_action!r} is invalid: must lie strictly inside "
+            f"{name}'s action bounds ({low}, {high})"
+        )
     r.read.add("env")
     return name, constants, horizon
+
+
+def _initial_action(r: _Reader) -> float | None:
+    """``model.initial_action``: ``null`` or a number (checked against the env's action bounds
+    in :func:`_env`)."""
+    if r.raw("model.initial_action", default=None) is None:
+        return None
+    return r.float("model.initial_action")
 
 
 def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
@@ -293,6 +321,9 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         hidden=r.int("model.hidden", low=1),
         encoder_layers=r.int("model.encoder_layers", low=1),
         head_hidden=r.int("model.head_hidden", low=1),
+        critic=r.choice("model.critic", CRITIC_KINDS),
+        critic_channels=r.int("model.critic_channels", low=1),
+        initial_action=_initial_action(r),
         **extra,
     )
     episodes = r.int("train.episodes", low=1)
@@ -312,7 +343,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         )
     logger = _logger(r)
     plot = r.bool("plot", default=True)
-    env_name, constants, horizon = _env(r, action_dim)
+    env_name, constants, horizon = _env(r, action_dim, model.initial_action)
     unknown = r.unknown_keys(skip=("hydra",))
     if unknown:
         raise ConfigError(

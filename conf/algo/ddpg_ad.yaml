@@ -7,3 +7,4 @@ defaults:
 name: ddpg_ad
 descriptor_features: raw  # raw: c itself (paper) | fourier: [c, sin(pi n c), cos(pi n c)]
 fourier_freqs: 4          # n = 1..fourier_freqs when descriptor_features=fourier
+local_channels: 8         # (ours) channels of the field features read at each c; 0 = the paper's head

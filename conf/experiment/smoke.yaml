@@ -9,6 +9,9 @@ defaults:
 env:
   horizon: 10
 
+algo:
+  warmup_episodes: 1  # of 3 episodes (the per-env default, 5, is for 200-episode runs)
+
 train:
   episodes: 3
   progress: false     # no tqdm bars from parallel workers

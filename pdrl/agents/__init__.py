@@ -1,7 +1,7 @@
 """Encoders, the paper's three actors (ddpg, ddpg_sep, ddpg_ad), the critic and noise."""
 
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
-from pdrl.agents.critic import Critic
+from pdrl.agents.critic import CRITIC_KINDS, ConcatCritic, FieldCritic
 from pdrl.agents.encoders import CNNEncoder, MLPEncoder, make_encoder
 from pdrl.agents.ensemble import SharedInputEnsemble
 from pdrl.agents.exploration import NoiseConfig, make_exploration, noise_sigma
@@ -10,7 +10,9 @@ from pdrl.agents.factory import ALGO_NAMES, ModelConfig, action_bounds, make_act
 __all__ = [
     "ALGO_NAMES",
     "CNNEncoder",
-    "Critic",
+    "CRITIC_KINDS",
+    "ConcatCritic",
+    "FieldCritic",
     "DDPGActor",
     "DescriptorActor",
     "MLPEncoder",

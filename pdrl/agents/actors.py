@@ -6,7 +6,10 @@ layer"): ``encoder(x) -> f (h)`` -> first head layer (width ``m``, ReLU) -> outp
 
 * :class:`DDPGActor` (``ddpg``): ``Linear(h, m)`` -> ``Linear(m, k)``.
 * :class:`DescriptorActor` (``ddpg_ad``): ``pi(x, c) -> R`` evaluated at every descriptor ``c``;
-  the first head layer reads ``[f, phi(c)]`` and the output layer is ``Linear(m, 1)``.
+  the first head layer reads ``[f, phi(c), F(x)(c)]`` and the output layer is ``Linear(m, 1)``.
+  ``F(x)(c)`` (``model.local_features``) is a spatial feature map of the field read at ``c``, so
+  the actor can express local feedback ("cool where it is hot"), which a global code plus a
+  term in ``c`` can hardly compute.
 * :class:`SeparateActor` (``ddpg_sep``): ``k`` separate head networks
   ``Linear(h, m_sep) -> ReLU -> Linear(m_sep, 1)``, one per action dimension, as one batched
   ensemble (:class:`~pdrl.agents.ensemble.SharedInputEnsemble`).
@@ -18,7 +21,7 @@ PDE Model's MLP, far worse for the 50x50 CNN) and cannot fit one update per env 
 CPU; what distinguishes ``ddpg_sep`` from ``ddpg`` (whose head hidden layer is shared by all
 actions) is that no parameter after the encoder is shared between action dimensions, so the
 gradient of action ``i`` with respect to head network ``j != i`` is zero. The per-network
-width ``m_sep`` (default 16) is smaller than ``m``: the ensemble has ``k * m_sep`` hidden
+width ``m_sep`` (``algo.sep_hidden``) is smaller than ``m``: the ensemble has ``k * m_sep`` hidden
 units in total (4096 at ``k = 256``), and its cost grows as ``k * h * m_sep``.
 """
 
@@ -29,7 +32,7 @@ import math
 import torch
 from torch import nn
 
-from pdrl.agents.encoders import _FieldEncoder
+from pdrl.agents.encoders import FieldFeatureMap, _FieldEncoder
 from pdrl.agents.ensemble import OUTPUT_INIT, SharedInputEnsemble
 
 DESCRIPTOR_FEATURES = ("raw", "fourier")
@@ -43,9 +46,15 @@ def init_output_layer(layer: nn.Linear) -> nn.Linear:
 
 
 class ActionScaler(nn.Module):
-    """``z -> low + (tanh(z) + 1) / 2 * (high - low)``; ``low``/``high`` are ``()`` or ``(k,)``."""
+    """``z -> low + (tanh(z + z0) + 1) / 2 * (high - low)``; ``low``, ``high``: ``()`` or ``(k,)``.
 
-    def __init__(self, low: torch.Tensor, high: torch.Tensor) -> None:
+    ``initial_action`` (action units, strictly inside the bounds; ``None`` = the mid-action)
+    sets the offset ``z0``, so a network whose output starts near 0 starts at that action.
+    """
+
+    def __init__(
+        self, low: torch.Tensor, high: torch.Tensor, initial_action: float | None = None
+    ) -> None:
         super().__init__()
         low = torch.as_tensor(low, dtype=torch.float32)
         high = torch.as_tensor(high, dtype=torch.float32)
@@ -53,18 +62,33 @@ class ActionScaler(nn.Module):
             raise ValueError(f"action bounds need low < high of one shape, got {low} and {high}")
         self.register_buffer("low", low.clone())
         self.register_buffer("high", high.clone())
+        z0 = torch.zeros_like(low)
+        if initial_action is not None:
+            if not bool(((initial_action > low) & (initial_action < high)).all()):
+                raise ValueError(
+                    f"model.initial_action={initial_action!r} is invalid: must lie strictly "
+                    f"inside the action bounds ({low.min().item()}, {high.max().item()})"
+                )
+            z0 = torch.atanh(2.0 * (initial_action - low) / (high - low) - 1.0)
+        self.register_buffer("z0", z0)
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
-        return self.low + (torch.tanh(z) + 1.0) * 0.5 * (self.high - self.low)
+        return self.low + (torch.tanh(z + self.z0) + 1.0) * 0.5 * (self.high - self.low)
 
 
 class _FieldActor(nn.Module):
     """Base: holds the encoder and the scaler; accepts any leading batch dims ``(*B, H, W)``."""
 
-    def __init__(self, encoder: _FieldEncoder, low: torch.Tensor, high: torch.Tensor) -> None:
+    def __init__(
+        self,
+        encoder: _FieldEncoder,
+        low: torch.Tensor,
+        high: torch.Tensor,
+        initial_action: float | None = None,
+    ) -> None:
         super().__init__()
         self.encoder = encoder
-        self.scale = ActionScaler(low, high)
+        self.scale = ActionScaler(low, high, initial_action)
 
 
 class DDPGActor(_FieldActor):
@@ -77,8 +101,9 @@ class DDPGActor(_FieldActor):
         head_hidden: int,
         low: torch.Tensor,
         high: torch.Tensor,
+        initial_action: float | None = None,
     ) -> None:
-        super().__init__(encoder, low, high)
+        super().__init__(encoder, low, high, initial_action)
         self.first = nn.Linear(encoder.out_features, head_hidden)
         self.out = init_output_layer(nn.Linear(head_hidden, action_dim))
 
@@ -96,8 +121,9 @@ class SeparateActor(_FieldActor):
         sep_hidden: int,
         low: torch.Tensor,
         high: torch.Tensor,
+        initial_action: float | None = None,
     ) -> None:
-        super().__init__(encoder, low, high)
+        super().__init__(encoder, low, high, initial_action)
         self.heads = SharedInputEnsemble(encoder.out_features, sep_hidden, action_dim)
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
@@ -132,11 +158,14 @@ class DescriptorActor(_FieldActor):
     """``ddpg_ad``: ``pi(x, c) -> R`` at each of the ``k`` descriptors; any ``k`` at run time.
 
     ``forward(observation (*B, H, W), action_descriptors (*B, k, p) or (k, p)) -> (*B, k)``.
-    ``x`` is encoded once; the first head layer is split into its state part ``A f + b``
-    ``(B, 1, m)`` and descriptor part ``C phi(c)`` ``(1 or B, k, m)`` and the two are broadcast
-    over the descriptor dim. When every batch element carries the same descriptors (always
-    so within one env layout), ``C phi(c)`` is computed once, so the per-``k`` cost is one
-    ``(B, k, m)`` ReLU and dot product. The action bounds must be the same for every dim.
+    ``pi(x, c) = out(relu(A f(x) + C phi(c) + L F(x)(c)))``: ``f`` is the global code of the
+    encoder ``(N, h)``, ``phi`` the descriptor features, and, when ``local_channels`` is set,
+    ``F(x)(c)`` the :class:`~pdrl.agents.encoders.FieldFeatureMap` of ``x`` (one ``3x3`` layer:
+    each cell sees its ``3 x 3`` patch neighbourhood) bilinearly sampled
+    at the descriptor's position (its first two coordinates, normalised ``(x, y)``), ``(N, k,
+    local_channels)``. The three terms are broadcast over the descriptor dim; when every batch
+    element carries the same descriptors (always so within one env layout), ``C phi(c)`` is
+    computed once. The action bounds must be the same for every dim.
     """
 
     def __init__(
@@ -148,6 +177,8 @@ class DescriptorActor(_FieldActor):
         high: torch.Tensor,
         descriptor_features: str = "raw",
         fourier_freqs: int = 4,
+        local_channels: int | None = None,
+        initial_action: float | None = None,
     ) -> None:
         low, high = torch.as_tensor(low).float(), torch.as_tensor(high).float()
         if low.numel() > 1 and not (
@@ -157,10 +188,14 @@ class DescriptorActor(_FieldActor):
                 "ddpg_ad needs the same action bounds for every action dim, "
                 f"got low={low.tolist()} high={high.tolist()}"
             )
-        super().__init__(encoder, low.flatten()[0], high.flatten()[0])
+        super().__init__(encoder, low.flatten()[0], high.flatten()[0], initial_action)
         self.phi = DescriptorFeatures(descriptor_dim, descriptor_features, fourier_freqs)
         self.first_state = nn.Linear(encoder.out_features, head_hidden)
         self.first_descriptor = nn.Linear(self.phi.out_features, head_hidden, bias=False)
+        self.local = None
+        if local_channels is not None:
+            self.local = FieldFeatureMap(encoder.field_shape, 1, local_channels, depth=1)
+            self.first_local = nn.Linear(local_channels, head_hidden, bias=False)
         self.out = init_output_layer(nn.Linear(head_hidden, 1))
 
     def forward(self, observation: torch.Tensor, action_descriptors: torch.Tensor) -> torch.Tensor:
@@ -168,9 +203,48 @@ class DescriptorActor(_FieldActor):
         lead = feats.shape[:-1]
         a = self.first_state(feats.reshape(-1, feats.shape[-1])).unsqueeze(-2)  # (N, 1, m)
         c = _dedupe_batch(action_descriptors.reshape(-1, *action_descriptors.shape[-2:]))
-        g = self.first_descriptor(self.phi(c))  # (1 or N, k, m)
-        z = self.out((a + g).relu_()).squeeze(-1)  # (N, k); in-place ReLU: one pass less
+        z = a + self.first_descriptor(self.phi(c))  # (N, k, m)
+        if self.local is not None:
+            fields = observation.reshape(-1, 1, *self.encoder.field_shape)
+            # first_local is linear, so it is applied on the map (h*w cells) before the
+            # read-out at the k descriptors: the same result, fewer products when k > h*w
+            z = z + _sample_at(self.first_local(self.local(fields)), c)  # (N, k, m)
+        z = self.out(z.relu_()).squeeze(-1)  # (N, k); in-place ReLU: one pass less
         return self.scale(z.reshape(*lead, -1))
+
+
+def _sample_at(feature_map: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """Bilinear read of ``feature_map`` ``(N, h, w, C)`` at the normalised positions ``c[..., :2]``
+    ``(1 or N, k, p)`` -> ``(N, k, C)``, as one product with the interpolation weights."""
+    n, h, w, channels = feature_map.shape
+    weights = bilinear_weights(c[..., :2], (h, w))  # (1 or N, k, h*w)
+    if weights.shape[0] == 1:  # one layout for the batch: a single (k, h*w) @ (h*w, N*C)
+        cells = feature_map.reshape(n, h * w, channels).transpose(0, 1).reshape(h * w, -1)
+        return (weights[0] @ cells).reshape(-1, n, channels).transpose(0, 1)
+    return torch.matmul(weights, feature_map.reshape(n, h * w, channels))
+
+
+def bilinear_weights(xy: torch.Tensor, map_shape: tuple[int, int]) -> torch.Tensor:
+    """Weights ``(..., k, h*w)`` of the bilinear interpolation at ``xy`` ``(..., k, 2)``.
+
+    ``x`` runs along ``w`` and ``y`` along ``h``, in normalised coordinates: cell ``(i, j)``'s
+    centre is ``((j + 0.5) / w, (i + 0.5) / h)``. Positions beyond the outer cell centres read
+    the border cells (weights still sum to 1).
+    """
+    h, w = map_shape
+    out = xy.new_zeros(*xy.shape[:-1], h * w)
+    corners = []
+    for coord, size in ((xy[..., 1], h), (xy[..., 0], w)):
+        pos = (coord * size - 0.5).clamp(0, size - 1)
+        lo = pos.floor().clamp(max=max(size - 2, 0))
+        frac = pos - lo
+        lo = lo.long()
+        hi = (lo + 1).clamp(max=size - 1)
+        corners.append(((lo, 1.0 - frac), (hi, frac)))
+    for row, wy in corners[0]:
+        for col, wx in corners[1]:
+            out.scatter_add_(-1, (row * w + col).unsqueeze(-1), (wy * wx).unsqueeze(-1))
+    return out
 
 
 def _dedupe_batch(c: torch.Tensor) -> torch.Tensor:

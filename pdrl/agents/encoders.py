@@ -9,6 +9,10 @@ only in their output layer), so a comparison between algorithms never hinges on 
   of 8 features, then the same ``layers`` x (Linear, ReLU) on the flattened map. About 0.12 M
   multiply-adds per 50x50 field: one update per env step stays affordable on one CPU thread.
 * ``auto``: ``mlp`` when ``H * W <= MLP_MAX_CELLS`` (up to 32x32), else ``cnn``.
+
+:class:`FieldFeatureMap` is the spatial trunk of the field critic and of the descriptor actor's
+local read-out: a map of features that keeps the field's geometry, so one set of weights
+serves every place (and every actuator layout).
 """
 
 from __future__ import annotations
@@ -94,13 +98,61 @@ class CNNEncoder(_FieldEncoder):
     ) -> None:
         super().__init__(field_shape, hidden)
         h, w = self.field_shape
-        p = patch if patch is not None else max(1, math.ceil(min(h, w) / 10))
+        p = patch if patch is not None else default_patch(self.field_shape)
         self.conv = nn.Conv2d(1, channels, kernel_size=p, stride=p)
         n_flat = channels * (h // p) * (w // p)
         self.mlp = relu_mlp(n_flat, hidden, layers)
 
     def _encode(self, field: torch.Tensor) -> torch.Tensor:
         return self.mlp(torch.relu(self.conv(field.unsqueeze(1))).flatten(1))
+
+
+def default_patch(field_shape: tuple[int, int]) -> int:
+    """Patch size ``ceil(min(H, W) / 10)``: 5 for 50x50 (0.1 x 0.1 of the floor), 1 up to 10x10."""
+    return max(1, math.ceil(min(field_shape) / 10))
+
+
+class FieldFeatureMap(nn.Module):
+    """``(N, C_in, H, W) -> (N, h, w, channels)`` (channels last): a spatially shared feature map.
+
+    The inputs are patchified (non-overlapping ``p x p`` patches, see :func:`default_patch`;
+    ``h = H // p``, ``w = W // p``, a remainder is cropped) and each patch goes through one
+    linear map plus a linear term in its centre's coordinates ``(x, y) in (0, 1)`` (so walls and
+    the fan's circulation can be told apart), then ``depth`` ``3x3`` convolutions (zero padding)
+    widen each cell's view to ``(2 depth + 1)^2`` patches. Every layer is followed by a ReLU.
+    The patchify layer is a reshape and a matrix product: on CPU that is much cheaper in the
+    backward pass
+    (needed for ``dQ/du``) than a strided ``nn.Conv2d`` (see ``benchmarks/bench_critic.py``).
+    """
+
+    def __init__(
+        self, field_shape: tuple[int, int], in_channels: int, channels: int, depth: int = 2
+    ) -> None:
+        super().__init__()
+        self.field_shape = (int(field_shape[0]), int(field_shape[1]))
+        self.patch = p = default_patch(self.field_shape)
+        h, w = self.field_shape[0] // p, self.field_shape[1] // p
+        self.map_shape = (h, w)
+        self.channels = channels
+        ys = (torch.arange(h, dtype=torch.float32) + 0.5) / h
+        xs = (torch.arange(w, dtype=torch.float32) + 0.5) / w
+        self.register_buffer("coords", torch.stack(torch.broadcast_tensors(xs, ys[:, None]), -1))
+        self.patch_layer = nn.Linear(in_channels * p * p, channels)
+        self.coord_layer = nn.Linear(2, channels, bias=False)
+        self.neighbour_layers = nn.ModuleList(
+            nn.Conv2d(channels, channels, kernel_size=3, padding=1) for _ in range(depth)
+        )
+
+    def forward(self, fields: torch.Tensor) -> torch.Tensor:
+        n, c = fields.shape[:2]
+        (h, w), p = self.map_shape, self.patch
+        patches = fields[..., : h * p, : w * p].reshape(n, c, h, p, w, p)
+        patches = patches.permute(0, 2, 4, 1, 3, 5).reshape(n, h, w, c * p * p)
+        z = torch.relu(self.patch_layer(patches) + self.coord_layer(self.coords))
+        z = z.permute(0, 3, 1, 2)  # (N, C, h, w) for the convolutions
+        for layer in self.neighbour_layers:
+            z = torch.relu(layer(z))
+        return z.permute(0, 2, 3, 1)
 
 
 def make_encoder(

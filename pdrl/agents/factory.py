@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 import torch
 from tensordict.nn import TensorDictModule
+from torch import nn
 from torchrl.data import Bounded
 
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
-from pdrl.agents.critic import Critic
+from pdrl.agents.critic import CRITIC_KINDS, ConcatCritic, FieldCritic
 from pdrl.agents.encoders import make_encoder
 
 ALGO_NAMES = ("ddpg", "ddpg_sep", "ddpg_ad")
@@ -26,7 +27,11 @@ class ModelConfig:
     ``hidden`` (h): encoder width, also the critic's hidden width; ``encoder_layers``: MLP
     encoder depth; ``head_hidden`` (m): first head layer of ``ddpg``/``ddpg_ad``;
     ``sep_hidden``: hidden width of each of ``ddpg_sep``'s ``k`` head networks;
-    ``descriptor_features``: ``raw`` (the paper's ``c``) or ``fourier`` features of ``c``.
+    ``descriptor_features``: ``raw`` (the paper's ``c``) or ``fourier`` features of ``c``;
+    ``critic``: one of :data:`CRITIC_KINDS` (``field``: on ``[T, A(u)]``, ``concat``: DDPG's);
+    ``critic_channels``: feature channels of the field critic; ``local_channels``: channels of
+    ``ddpg_ad``'s local read-out of the field at each descriptor (0 = none, the paper's head);
+    ``initial_action``: the action every actor starts near (action units; ``None`` = mid).
     """
 
     encoder: str = "auto"
@@ -36,6 +41,10 @@ class ModelConfig:
     sep_hidden: int = 8
     descriptor_features: str = "raw"
     fourier_freqs: int = 4
+    critic: str = "field"
+    critic_channels: int = 16
+    local_channels: int = 8
+    initial_action: float | None = None
 
 
 def action_bounds(action_spec: Bounded) -> tuple[torch.Tensor, torch.Tensor]:
@@ -63,10 +72,11 @@ def make_actor(
     low, high = action_bounds(action_spec)
     k = action_spec.shape[-1]
     encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
+    start = model.initial_action
     if algo == "ddpg":
-        net = DDPGActor(encoder, k, model.head_hidden, low, high)
+        net = DDPGActor(encoder, k, model.head_hidden, low, high, start)
     elif algo == "ddpg_sep":
-        net = SeparateActor(encoder, k, model.sep_hidden, low, high)
+        net = SeparateActor(encoder, k, model.sep_hidden, low, high, start)
     else:
         net = DescriptorActor(
             encoder,
@@ -76,16 +86,32 @@ def make_actor(
             high,
             model.descriptor_features,
             model.fourier_freqs,
+            model.local_channels or None,
+            start,
         )
         return TensorDictModule(net, in_keys=[OBS_KEY, DESCRIPTOR_KEY], out_keys=[ACTION_KEY])
     return TensorDictModule(net, in_keys=[OBS_KEY], out_keys=[ACTION_KEY])
 
 
 def make_critic(
-    field_shape: tuple[int, int], action_spec: Bounded, model: ModelConfig
+    field_shape: tuple[int, int],
+    action_spec: Bounded,
+    model: ModelConfig,
+    action_field: nn.Module | None = None,
 ) -> TensorDictModule:
-    """``Q(x, u)`` as a ``TensorDictModule`` writing ``"state_action_value"`` ``(*B, 1)``."""
+    """``Q(x, u)`` as a ``TensorDictModule`` writing ``"state_action_value"`` ``(*B, 1)``.
+
+    ``action_field``: the env's adapter ``(N, k) -> (N, H, W)``, required by the ``field``
+    critic (which keeps a copy).
+    """
+    if model.critic not in CRITIC_KINDS:
+        raise ValueError(f"model.critic={model.critic!r} is not one of {CRITIC_KINDS}")
     low, high = action_bounds(action_spec)
-    encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
-    net = Critic(encoder, action_spec.shape[-1], model.hidden, low, high)
+    if model.critic == "field":
+        if action_field is None:
+            raise ValueError("model.critic='field' needs the env's adapter as action_field")
+        net = FieldCritic(field_shape, action_field, low, high, model.critic_channels, model.hidden)
+    else:
+        encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
+        net = ConcatCritic(encoder, action_spec.shape[-1], model.hidden, low, high)
     return TensorDictModule(net, in_keys=[OBS_KEY, ACTION_KEY], out_keys=[VALUE_KEY])

@@ -12,12 +12,23 @@ from pdrl.analysis.aggregate import (
     final_performance,
     learning_curves,
     mean_and_se,
+    panel_references,
 )
-from pdrl.analysis.runs import Run, RunLoadError, Skipped, Sweep, latest_sweep, load_run, load_sweep
+from pdrl.analysis.runs import (
+    References,
+    Run,
+    RunLoadError,
+    Skipped,
+    Sweep,
+    latest_sweep,
+    load_run,
+    load_sweep,
+)
 
 __all__ = [
     "Curve",
     "FinalPerformance",
+    "References",
     "Run",
     "RunLoadError",
     "Skipped",
@@ -28,4 +39,5 @@ __all__ = [
     "load_run",
     "load_sweep",
     "mean_and_se",
+    "panel_references",
 ]

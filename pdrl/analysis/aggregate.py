@@ -7,23 +7,40 @@ have a value. With ``n = 1`` the sample standard deviation is undefined, so the 
 Two metrics are averaged: :data:`TRAIN_METRIC` (every training episode, with exploration
 noise) and :data:`EVAL_METRIC` (the deterministic policy on fixed evaluation episodes, logged
 only every few episodes and NaN in between). Curves and final windows only use the episodes
-where some seed logged the metric, so both go through the same code.
+where some seed logged the metric, so both go through the same code; so do the evaluation's
+credit-assignment diagnostics (:data:`DIAGNOSTIC_METRICS`).
+
+Reference controllers are averaged per panel (env, action_dim) by :func:`panel_references`.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
-from pdrl.analysis.runs import CellKey, Run
+from pdrl.analysis.runs import (
+    BPTT_KEY,
+    REFERENCE_KEYS,
+    RUN_REFERENCE_KEYS,
+    CellKey,
+    PanelKey,
+    References,
+    Run,
+)
 
 TRAIN_METRIC = "mean_reward"
 """metrics.csv column of the training episodes' mean reward per step (the paper's y axis)."""
 EVAL_METRIC = "eval_mean_reward"
 """metrics.csv column of the deterministic evaluation's mean reward per step (NaN if none)."""
+DIAGNOSTIC_METRICS = ("credit_corr", "action_corr")
+"""metrics.csv columns of the evaluation's credit-assignment diagnostics (absent in old runs):
+mean over states of the correlation across actuators of dQ/du_i (resp. u_i) with -Tbar_i."""
+REFERENCE_RTOL = 1e-6
+"""Reference scores of one panel that differ by more than this (relative) trigger a warning."""
 
 
 @dataclass(frozen=True)
@@ -216,3 +233,76 @@ def _run_time(run: Run) -> float:
     """Wall-clock seconds the run has trained (its last ``wall_time_s``), NaN if unknown."""
     times = run.metrics.get("wall_time_s")
     return float(times[-1]) if times is not None and len(times) else float("nan")
+
+
+def panel_references(
+    runs: Iterable[Run], extra: Iterable[References] = ()
+) -> dict[PanelKey, dict[str, float]]:
+    """Reference scores per panel (env, action_dim): key of :data:`REFERENCE_KEYS` -> value.
+
+    The zero / best constant / proportional scores are the mean over the panel's runs that
+    have a ``references.json`` (every algorithm and seed scores the same evaluation episodes,
+    so they agree; a ``UserWarning`` names a panel where they differ by more than
+    :data:`REFERENCE_RTOL`, e.g. runs with different ``train.eval_episodes``). ``extra``
+    records (BPTT files) give the ``bptt`` score, averaged over files, and fill in the other
+    scores of a panel whose runs have none; a warning says when a file was scored on other
+    evaluation episodes than the runs.
+    """
+    from_runs: dict[PanelKey, list[References]] = defaultdict(list)
+    for run in runs:
+        if run.references is not None:
+            from_runs[(run.env, run.action_dim)].append(run.references)
+    from_files: dict[PanelKey, list[References]] = defaultdict(list)
+    for record in extra:
+        from_files[record.panel].append(record)
+    out: dict[PanelKey, dict[str, float]] = {}
+    for panel in sorted(set(from_runs) | set(from_files)):
+        values = _mean_references(panel, from_runs.get(panel, []), RUN_REFERENCE_KEYS, True)
+        files = from_files.get(panel, [])
+        for key, value in _mean_references(panel, files, REFERENCE_KEYS, False).items():
+            values.setdefault(key, value)
+        _check_episodes(panel, from_runs.get(panel, []), files)
+        if values:
+            out[panel] = {k: values[k] for k in REFERENCE_KEYS if k in values}
+    return out
+
+
+def _mean_references(
+    panel: PanelKey, records: list[References], keys: Iterable[str], warn: bool
+) -> dict[str, float]:
+    """Mean over ``records`` of each key they have; warns (if ``warn``) when they differ."""
+    out = {}
+    for key in keys:
+        values = np.array([r.values[key] for r in records if key in r.values])
+        if not values.size:
+            continue
+        mean = float(values.mean())
+        spread = float(values.max() - values.min())
+        if warn and key != BPTT_KEY and spread > REFERENCE_RTOL * max(abs(mean), 1e-12):
+            warnings.warn(
+                f"{panel[0]} k={panel[1]}: reference {key!r} differs between runs "
+                f"({values.min():.6g} .. {values.max():.6g} over {values.size} runs; different "
+                "evaluation episodes?); drawing their mean",
+                stacklevel=3,
+            )
+        out[key] = mean
+    return out
+
+
+def _check_episodes(panel: PanelKey, runs: list[References], files: list[References]) -> None:
+    """Warn about a reference file scored on other evaluation episodes than the runs."""
+    ours = {(r.eval_episodes, r.eval_seed) for r in runs}
+    if len(ours) != 1:
+        return
+    ((episodes, seed),) = ours
+    for f in files:
+        theirs = (f.eval_episodes, f.eval_seed)
+        known = [
+            (a, b) for a, b in zip(theirs, (episodes, seed), strict=True) if None not in (a, b)
+        ]
+        if any(a != b for a, b in known):
+            warnings.warn(
+                f"{panel[0]} k={panel[1]}: {f.source} was scored on {theirs[0]} evaluation "
+                f"episodes of seed {theirs[1]}, the runs on {episodes} of seed {seed}",
+                stacklevel=3,
+            )

@@ -13,6 +13,22 @@ ALGO_COLORS = {"ddpg": "tab:blue", "ddpg_sep": "tab:orange", "ddpg_ad": "tab:gre
 
 ENV_TITLES = {"pde_model": "PDE Model", "heat_invader": "Heat Invader"}
 
+REFERENCE_LABELS = {
+    "zero": "zero action",
+    "best_constant": "best constant",
+    "proportional": "proportional",
+    "bptt": "BPTT reference",
+}
+"""Legend and table names of the reference controllers, in drawing order."""
+
+REFERENCE_STYLES = {
+    "zero": {"color": "0.55", "ls": "--"},
+    "best_constant": {"color": "0.4", "ls": "-."},
+    "proportional": {"color": "0.25", "ls": ":"},
+    "bptt": {"color": "0.1", "ls": "-"},
+}
+"""Horizontal reference lines: grey tones (the agents are coloured), one line style each."""
+
 
 def algo_label(algo: str) -> str:
     """The paper's name for ``algo``, or ``algo`` itself for an algorithm it does not have."""
@@ -22,6 +38,11 @@ def algo_label(algo: str) -> str:
 def env_title(env: str) -> str:
     """Human-readable environment name ("PDE Model"), or ``env`` itself if unknown."""
     return ENV_TITLES.get(env, env)
+
+
+def reference_label(key: str) -> str:
+    """Display name of a reference score key ("zero" -> "zero action"), or the key itself."""
+    return REFERENCE_LABELS.get(key, key)
 
 
 def algo_sort_key(algo: str) -> tuple[int, str]:

@@ -1,7 +1,7 @@
 """Draw the paper's figures from a sweep, and one run's learning curve.
 
     python -m pdrl.analysis.plot <sweep dir> [--out DIR] [--metric both] [--smooth 1]
-        [--last 20] [--last-evals 3] [--include-incomplete]
+        [--last 20] [--last-evals 3] [--include-incomplete] [--references FILE ...]
     python -m pdrl.analysis.plot --latest sweeps        # the newest sweep under sweeps/
 
 writes into ``<sweep dir>/figures/`` (or ``--out``):
@@ -15,6 +15,14 @@ writes into ``<sweep dir>/figures/`` (or ``--out``):
   layout for the deterministic evaluation, drawn with markers at the evaluated episodes only.
 - ``summary.md``, ``summary.csv`` and ``excluded.csv`` (see :mod:`pdrl.analysis.report`).
 
+Every panel also draws the reference controllers as horizontal grey lines, one line style
+each: "zero action", "best constant" and "proportional" from the runs' ``references.json``
+(mean reward per step on the runs' evaluation episodes, averaged over the panel's runs; a
+warning if they differ), and "BPTT reference" from BPTT summary files (``python -m pdrl.bptt
+... --out FILE``: JSON with ``env``, ``action_dim`` and ``bptt``) found as
+``<sweep dir>/references/*.json`` or ``references*.json`` anywhere in the sweep, or named with
+``--references FILE ...``. A panel without references draws none.
+
 Only matplotlib's object-oriented API with the Agg canvas is used (no pyplot), so plotting
 works headless and never changes the caller's matplotlib backend.
 """
@@ -25,6 +33,8 @@ import argparse
 import math
 import os
 import sys
+import warnings
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -33,21 +43,38 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from pdrl.analysis.aggregate import (
+    DIAGNOSTIC_METRICS,
     EVAL_METRIC,
     TRAIN_METRIC,
     Curve,
     check_positive_int,
     final_performance,
     learning_curves,
+    panel_references,
 )
-from pdrl.analysis.labels import ALGO_COLORS, algo_label, algo_sort_key, env_title
+from pdrl.analysis.labels import (
+    ALGO_COLORS,
+    REFERENCE_STYLES,
+    algo_label,
+    algo_sort_key,
+    env_title,
+    reference_label,
+)
 from pdrl.analysis.report import write_summary
 from pdrl.analysis.runs import (
+    REFERENCE_KEYS,
+    REFERENCES_FILE,
+    PanelKey,
+    References,
     RunLoadError,
+    Sweep,
+    find_reference_files,
     latest_sweep,
     load_sweep,
     parse_metrics,
     read_config,
+    read_reference_file,
+    read_run_references,
 )
 
 MAX_COLUMNS = 4
@@ -81,11 +108,25 @@ def y_label(curve: Curve) -> str:
     return base
 
 
-def plot_env(curves: list[Curve]) -> Figure:
+def draw_references(ax, values: Mapping[str, float]) -> list:
+    """Horizontal lines on ``ax`` at each reference score in ``values`` (keys of
+    :data:`~pdrl.analysis.runs.REFERENCE_KEYS`), labelled for the legend; returns the lines."""
+    return [
+        ax.axhline(values[key], label=reference_label(key), lw=1.2, **REFERENCE_STYLES[key])
+        for key in REFERENCE_KEYS
+        if key in values
+    ]
+
+
+def plot_env(
+    curves: list[Curve], references: Mapping[PanelKey, Mapping[str, float]] | None = None
+) -> Figure:
     """One environment's figure: a panel per action dimension, a curve per algorithm.
 
     Each curve is drawn at its own ``episodes`` only (for the evaluation metric, the
     evaluated ones, with markers), with a ± 1 s.e. band where the s.e. is defined.
+    ``references``: (env, action_dim) -> reference scores (see :func:`sweep_references`),
+    drawn as horizontal lines in their panel.
     """
     kinds = {(c.env, c.metric, c.smooth) for c in curves}
     if len(kinds) != 1:
@@ -114,13 +155,45 @@ def plot_env(curves: list[Curve]) -> Figure:
                 alpha=0.25,
                 lw=0,
             )
+        draw_references(ax, (references or {}).get((curves[0].env, k), {}))
         ax.set_title(f"({chr(ord('a') + i)}) {env}: action dimension = {k}", fontsize=10)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("Number of Episodes")
         ax.set_ylabel(y_label(panel[0]))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize="small", loc="lower right")
+        ax.legend(fontsize="small", loc="best")
     return fig
+
+
+def sweep_references(
+    sweep: Sweep, files: Iterable[str | os.PathLike] = ()
+) -> dict[PanelKey, dict[str, float]]:
+    """Reference scores per panel of ``sweep`` (see the module docstring).
+
+    The runs' ``references.json`` (every loaded run, finished or not: they are scored at the
+    start) and the BPTT files found in the sweep or named in ``files`` (each read once). A
+    found file that does not parse is skipped with a warning; a named one raises.
+
+    Raises:
+        RunLoadError: a file of ``files`` cannot be read or holds a malformed record.
+    """
+    records: list[References] = []
+    seen: set[Path] = set()
+    for path in find_reference_files(sweep.root):
+        seen.add(path.resolve())
+        try:
+            records += read_reference_file(path)
+        except RunLoadError as err:
+            warnings.warn(f"reference file skipped: {err}", stacklevel=2)
+    for path in map(Path, files):
+        if path.resolve() in seen:
+            continue
+        seen.add(path.resolve())
+        found = read_reference_file(path)
+        if not found:
+            warnings.warn(f"{path} holds no BPTT reference (env, action_dim, bptt)", stacklevel=2)
+        records += found
+    return panel_references(sweep.runs, records)
 
 
 def plot_sweep(
@@ -132,20 +205,24 @@ def plot_sweep(
     include_incomplete: bool = False,
     metric: str = "both",
     smooth: int = 1,
+    references: Iterable[str | os.PathLike] = (),
 ) -> list[Path]:
     """Figures and summary tables for one sweep (see the module docstring); returns paths.
 
     ``metric`` picks the figures (a key of :data:`METRIC_CHOICES`); ``smooth`` is the
     training curves' moving-average window in episodes (1 = none). The summary always
-    holds both metrics. Bad runs never stop it: they are left out and listed in
-    ``summary.md``. A metric no usable run logged gets no figure; with no usable run it
-    still writes the summary.
+    holds both metrics (and the credit-assignment diagnostics of the runs that logged
+    them). Bad runs never stop it: they are left out and listed in ``summary.md``. A metric
+    no usable run logged gets no figure; with no usable run it still writes the summary.
+    ``references``: BPTT reference files to add to those found in the sweep (a file that
+    cannot be read raises ``RunLoadError`` before anything is written).
     """
     if metric not in METRIC_CHOICES:
         raise ValueError(f"metric must be one of {sorted(METRIC_CHOICES)}, got {metric!r}")
     for name, value in (("smooth", smooth), ("last", last), ("last_evals", last_evals)):
         check_positive_int(name, value)
     sweep = load_sweep(sweep_dir)
+    refs = sweep_references(sweep, references)
     out = Path(out_dir) if out_dir is not None else sweep.root / "figures"
     runs = sweep.usable(include_incomplete)
     written = write_summary(
@@ -156,11 +233,13 @@ def plot_sweep(
         include_incomplete=include_incomplete,
         last=last,
         last_evals=last_evals,
+        references=refs,
+        diagnostics={c: final_performance(runs, last_evals, c) for c in DIAGNOSTIC_METRICS},
     )
     for column in METRIC_CHOICES[metric]:
         curves = learning_curves(runs, column, smooth if column == TRAIN_METRIC else 1)
         for env in sorted({c.env for c in curves.values()}):
-            fig = plot_env([c for c in curves.values() if c.env == env])
+            fig = plot_env([c for c in curves.values() if c.env == env], refs)
             for suffix in (".png", ".pdf"):
                 path = out / f"fig_{env}{FIGURE_SUFFIX[column]}{suffix}"
                 fig.savefig(path, dpi=150)
@@ -172,7 +251,8 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
     """Plot one run's train (and eval, where present) mean reward per episode.
 
     Writes ``<run_dir>/learning_curve.png`` and returns its path. Needs ``metrics.csv``;
-    ``config.yaml`` only adds a title.
+    ``config.yaml`` only adds a title, ``references.json`` the reference controllers' lines
+    (an unreadable one is skipped with a warning).
 
     Raises:
         RunLoadError: ``metrics.csv`` is missing or does not parse.
@@ -190,6 +270,11 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
         if evaluated.any():
             ep, val = metrics["episode"][evaluated], metrics["eval_mean_reward"][evaluated]
             ax.plot(ep, val, "o-", label="eval (no noise)", ms=3, lw=1)
+    if (run_dir / REFERENCES_FILE).exists():
+        try:
+            draw_references(ax, read_run_references(run_dir).values)
+        except RunLoadError as err:
+            warnings.warn(f"no reference lines: {err}", stacklevel=2)
     ax.set_title(_run_title(run_dir))
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("Episode")
@@ -241,6 +326,15 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also average runs that are still running or stopped early (not failed ones)",
     )
+    parser.add_argument(
+        "--references",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="FILE",
+        help="BPTT reference files (JSON with env, action_dim, bptt; `python -m pdrl.bptt "
+        "--out FILE`) to draw besides those found in the sweep",
+    )
     args = parser.parse_args(argv)
     for flag, value, unit in (
         ("--smooth", args.smooth, "episodes (1 = none)"),
@@ -259,8 +353,9 @@ def main(argv: list[str] | None = None) -> int:
             include_incomplete=args.include_incomplete,
             metric=args.metric,
             smooth=args.smooth,
+            references=args.references,
         )
-    except FileNotFoundError as err:
+    except (FileNotFoundError, RunLoadError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     for path in written:

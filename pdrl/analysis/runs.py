@@ -10,6 +10,13 @@ and a run that is still running, stopped early or failed is loaded with its
 If the sweep directory has Hydra's ``multirun.yaml``, the expected grid (env x action_dim x
 algo x seed) is rebuilt from its sweeper parameters and task overrides, and runs that never
 wrote a folder are reported as missing.
+
+Reference controllers. A run folder may hold ``references.json`` (written by the trainer at
+the start of a fresh run): the mean reward per step of the zero action, the best constant
+action and the proportional controller on the run's own evaluation episodes. BPTT reference
+scores live in separate JSON files (``python -m pdrl.bptt ... --out FILE``) holding at least
+``env``, ``action_dim`` and ``bptt``; :func:`find_reference_files` looks for them in a sweep.
+Old run folders without ``references.json`` load as before (no references).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import itertools
 import json
 import math
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,6 +40,36 @@ GRID_KEYS = ("env", "action_dim", "algo", "seed")
 
 CellKey = tuple[str, int, str]
 """(env name, action dimension, algo name): one cell of a figure, averaged over seeds."""
+PanelKey = tuple[str, int]
+"""(env name, action dimension): one panel of a figure (every algorithm of that dimension)."""
+
+REFERENCES_FILE = "references.json"
+RUN_REFERENCE_KEYS = ("zero", "best_constant", "proportional")
+"""Reference scores a run folder's ``references.json`` holds (mean reward per step)."""
+BPTT_KEY = "bptt"
+REFERENCE_KEYS = (*RUN_REFERENCE_KEYS, BPTT_KEY)
+"""Every reference score, in drawing and table order."""
+
+
+@dataclass(frozen=True)
+class References:
+    """Reference scores of one (env, action_dim), read from ``source``.
+
+    ``values``: a subset of :data:`REFERENCE_KEYS` -> mean reward per step (finite floats);
+    ``eval_episodes`` / ``eval_seed``: the evaluation episodes they were scored on, when the
+    file says (``None`` otherwise).
+    """
+
+    source: Path
+    env: str
+    action_dim: int
+    values: dict[str, float]
+    eval_episodes: int | None = None
+    eval_seed: int | None = None
+
+    @property
+    def panel(self) -> PanelKey:
+        return (self.env, self.action_dim)
 
 
 class RunLoadError(ValueError):
@@ -60,6 +98,8 @@ class Run:
     message: str
     metrics: dict[str, np.ndarray]
     notes: tuple[str, ...] = ()
+    references: References | None = None
+    """The run folder's ``references.json`` (None when absent or unreadable, see ``notes``)."""
 
     @property
     def cell(self) -> CellKey:
@@ -251,7 +291,98 @@ def load_run(run_dir: str | os.PathLike) -> Run:
         metrics, notes = parse_metrics(text)
     else:
         metrics, notes = {c: np.zeros(0) for c in REQUIRED_COLUMNS}, ("no metrics.csv",)
-    return Run(run_dir, env, action_dim, algo, seed, state, total, message, metrics, notes)
+    references = None
+    if (run_dir / REFERENCES_FILE).exists():
+        try:
+            references = read_run_references(run_dir)
+        except RunLoadError as err:
+            notes = (*notes, f"references ignored: {err}")
+    return Run(
+        run_dir, env, action_dim, algo, seed, state, total, message, metrics, notes, references
+    )
+
+
+def _finite_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def parse_references(doc: object, source: Path, keys: Iterable[str] = REFERENCE_KEYS) -> References:
+    """One reference record from a parsed JSON object: its ``env``, ``action_dim``, the
+    finite numbers among ``keys`` (a key whose value is ``null`` or missing is left out), and
+    ``eval_episodes`` / ``eval_seed`` if present. For a BPTT summary, the zero / best constant
+    / proportional scores may also sit in a nested ``"references"`` object.
+
+    Raises:
+        RunLoadError: not an object, or no string ``env`` / integer ``action_dim``.
+    """
+    if not isinstance(doc, dict):
+        raise RunLoadError(f"{source}: not a JSON object")
+    env, k = doc.get("env"), doc.get("action_dim")
+    if not isinstance(env, str) or isinstance(k, bool) or not isinstance(k, int):
+        raise RunLoadError(f"{source}: needs a string 'env' and an integer 'action_dim'")
+    nested = doc.get("references") if isinstance(doc.get("references"), dict) else {}
+    values = {}
+    for key in keys:
+        value = doc.get(key, nested.get(key))
+        if _finite_number(value):
+            values[key] = float(value)
+
+    def count(name: str) -> int | None:
+        v = doc.get(name)
+        return v if isinstance(v, int) and not isinstance(v, bool) else None
+
+    return References(source, env, k, values, count("eval_episodes"), count("eval_seed"))
+
+
+def _read_json(path: Path) -> object:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise RunLoadError(f"{path} unreadable: {err}") from None
+
+
+def read_run_references(run_dir: str | os.PathLike) -> References:
+    """The run folder's ``references.json`` (keys :data:`RUN_REFERENCE_KEYS`).
+
+    Raises:
+        RunLoadError: the file is missing, not JSON, or lacks ``env`` / ``action_dim``.
+    """
+    path = Path(run_dir) / REFERENCES_FILE
+    return parse_references(_read_json(path), path, RUN_REFERENCE_KEYS)
+
+
+def read_reference_file(path: str | os.PathLike) -> list[References]:
+    """The BPTT reference records of one JSON file: one object, or a list of objects, each
+    with ``env``, ``action_dim`` and a number ``bptt`` (objects without ``bptt`` are left
+    out: a run folder's ``references.json`` is not a BPTT file).
+
+    Raises:
+        RunLoadError: the file cannot be read or parsed, or holds a malformed object.
+    """
+    path = Path(path)
+    doc = _read_json(path)
+    docs = doc if isinstance(doc, list) else [doc]
+    records = [parse_references(d, path) for d in docs]
+    return [r for r in records if BPTT_KEY in r.values]
+
+
+def find_reference_files(root: str | os.PathLike) -> list[Path]:
+    """Candidate BPTT reference files in a sweep: every ``<root>/references/*.json`` and every
+    ``references*.json`` anywhere under ``root`` (hidden folders skipped), sorted; whether a
+    file really holds a BPTT score is for :func:`read_reference_file` to say."""
+    root = Path(root)
+    found = set((root / "references").glob("*.json")) if (root / "references").is_dir() else set()
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = [d for d in dirnames if not d.startswith(".") and d != "wandb"]
+        run_folder = "config.yaml" in filenames  # its references.json holds no BPTT score
+        found.update(
+            Path(dirpath) / f
+            for f in filenames
+            if f.startswith("references")
+            and f.endswith(".json")
+            and not (run_folder and f == REFERENCES_FILE)
+        )
+    return sorted(found)
 
 
 def find_run_dirs(root: str | os.PathLike) -> list[Path]:

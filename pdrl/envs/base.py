@@ -7,14 +7,22 @@ through three hooks:
 
 - ``_begin_episodes(idx, uniforms) -> T0``: start new episodes for envs ``idx`` from their
   episode's uniform draws, returning their initial fields ``(n, H, W)``;
-- ``_advance(u, source) -> (T_next, reward)``: integrate one env step for the whole batch;
+- ``_advance(u, source, smoothing=None) -> (T_next, reward)``: integrate one env step for the
+  whole batch; ``smoothing=None`` is the exact (fast, in-place) step, a float the autograd-safe
+  step with a smooth surrogate reward (see :meth:`FieldControlEnv.differentiable_step`);
 - ``_observation_extras() -> dict``: extra per-env observations (e.g. Heat Invader's fan switch).
 
 Randomness. Every random quantity of an episode is drawn at its reset from the env's own
 ``torch.Generator`` (CPU), re-seeded from ``(seed, first_env_index + i, e)`` for env ``i``'s
 ``e``-th episode. Env ``i`` of a batch therefore behaves exactly like a single env built with
 ``first_env_index=i`` and the same seed, whatever the batch size, device or reset pattern, and
-``set_seed`` makes rollouts bitwise reproducible.
+``set_seed`` makes rollouts bitwise reproducible. ``set_episode_period(n)`` makes env ``i`` draw
+env ``i % n``'s episodes, so one batch of ``m * n`` envs runs ``m`` copies of the same ``n``
+episodes (to compare ``m`` controllers on the same episodes in one batched rollout).
+
+Differentiable rollouts. :meth:`FieldControlEnv.differentiable_step` advances the state with
+autograd intact (the solver's differentiable path) and returns a smooth surrogate reward, for
+optimal control by backpropagation through time (:mod:`pdrl.bptt`).
 
 Speed. ``_step`` is on the hot path of every collector, so it does no per-step spec work: the
 outputs are built directly in their spec shapes and dtypes, packed with TensorDict's unchecked
@@ -189,6 +197,7 @@ class FieldControlEnv(EnvBase):
         self.register_buffer("_y", centres[:, 0, 1].contiguous())
         self.register_buffer("_steps", torch.zeros(num_envs, dtype=torch.long, device=self.device))
         self._episodes = [0] * num_envs
+        self._episode_period = num_envs
         self._generator = torch.Generator(device="cpu")
         self.register_buffer("_descriptors", None)
         self.set_layout(layout)
@@ -277,13 +286,22 @@ class FieldControlEnv(EnvBase):
         self._seed = seed
         self._episodes = [0] * self.num_envs
 
+    def set_episode_period(self, period: int) -> None:
+        """From the next reset on, env ``i`` draws the episodes of env ``i % period`` (default
+        ``num_envs``: every env its own). Each env keeps its own episode counter."""
+        period = check_int("period", period)
+        if period > self.num_envs:
+            raise ValueError(f"period must be in [1, num_envs={self.num_envs}], got {period}")
+        self._episode_period = period
+
     def _draw_episodes(self, idx: list[int]) -> Tensor:
         """``(len(idx), EPISODE_DRAWS)`` float32 uniforms in [0, 1) on ``self.device``; one fresh
         episode for each listed env (its episode counter advances)."""
         generator, episodes, offset = self._generator, self._episodes, self._first_env_index
+        period = self._episode_period
         rows = []
         for i in idx:
-            generator.manual_seed(episode_seed(self._seed, offset + i, episodes[i]))
+            generator.manual_seed(episode_seed(self._seed, offset + i % period, episodes[i]))
             episodes[i] += 1
             rows.append(torch.rand(self.EPISODE_DRAWS, generator=generator, dtype=torch.float64))
         return torch.stack(rows).to(self.device, torch.float32)
@@ -347,11 +365,44 @@ class FieldControlEnv(EnvBase):
             raise ValueError("action contains non-finite values")
         return action.to(torch.float32).clamp(self.ACTION_LOW, self.ACTION_HIGH)
 
+    def differentiable_step(self, u: Tensor, smoothing: float) -> tuple[Tensor, Tensor]:
+        """One env step with autograd intact, for backpropagation through time.
+
+        Advances the env's field and step counter like ``env.step`` (no reset at the horizon:
+        call ``env.reset()`` first and take at most ``horizon`` steps), through the solver's
+        differentiable path, so ``T_next`` and the reward are differentiable w.r.t. ``u`` and
+        the field it started from.
+
+        Args:
+            u: ``(B, k)`` float32 action, already inside ``[ACTION_LOW, ACTION_HIGH]`` (it is
+                not clipped: a clip would zero the gradient at the bounds).
+            smoothing: > 0, the width of the surrogate reward's smoothed step functions (see
+                the subclass's ``_advance``); the reward is exact where it is already smooth.
+
+        Returns:
+            ``T_next (B, H, W)`` and the SURROGATE reward ``(B, 1)``, both float32. The true
+            reward of a policy is measured with the ordinary ``env.rollout`` (no grad).
+        """
+        expected = (self.num_envs, self.layout.k)
+        if not isinstance(u, Tensor) or u.shape != expected or u.dtype != torch.float32:
+            got = (tuple(u.shape), u.dtype) if isinstance(u, Tensor) else type(u)
+            raise ValueError(f"u must be a float32 tensor of shape {expected}, got {got}")
+        check_number("smoothing", smoothing, positive=True)
+        field, reward = self._advance(u, self.adapter(u), smoothing=float(smoothing))
+        self._field = field
+        self._steps.add_(1)
+        return field, reward
+
     # ----------------------------------------------------------------- physics hooks
     def _begin_episodes(self, idx: Tensor, uniforms: Tensor) -> Tensor:
         raise NotImplementedError
 
-    def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+    def _advance(
+        self, u: Tensor, source: Tensor, smoothing: float | None = None
+    ) -> tuple[Tensor, Tensor]:
         """``u`` ``(B, k)`` clipped action, ``source = I(C, u)`` ``(B, H, W)`` (a fresh tensor
-        that ``_advance`` may overwrite) -> ``(T_next (B, H, W), reward (B, 1))`` float32."""
+        that ``_advance`` may overwrite when ``smoothing is None``) -> ``(T_next (B, H, W),
+        reward (B, 1))`` float32. ``smoothing=None``: the exact step and reward; a float > 0:
+        autograd-safe ops (no in-place writes to tensors in the graph) and the smooth surrogate
+        reward of that width."""
         raise NotImplementedError

@@ -172,7 +172,12 @@ class HeatInvaderEnv(FieldControlEnv):
             setattr(self, name, self._with_rows(getattr(self, name), idx, value))
         return torch.zeros(n, *self.grid_shape, device=self.device)
 
-    def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+    def _advance(
+        self, u: Tensor, source: Tensor, smoothing: float | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """One step (see the base hook); with a ``smoothing`` eps, :meth:`_surrogate_advance`."""
+        if smoothing is not None:
+            return self._surrogate_advance(u, source, smoothing)
         centres, amplitudes = self.invaders(time_offset=0.5 * self.dt)  # mid-step positions
         # S_o + I(C, u): the invaders' heat added in place to the actuators' source
         source = gaussian_bumps(
@@ -189,3 +194,27 @@ class HeatInvaderEnv(FieldControlEnv):
         reward.sub_(fan, alpha=self.fan_cost).sub_(discomfort)
         self._fan_on = fan_on.squeeze(-1)
         return field, reward
+
+    def _surrogate_advance(self, u: Tensor, source: Tensor, eps: float) -> tuple[Tensor, Tensor]:
+        """The autograd-safe step with the smooth surrogate of eq. 2 (``eps = smoothing``).
+
+        ``r~ = -(energy_cost * mean_i |u_i| + fan_cost * sigmoid((fan_threshold * ACTION_LOW -
+        mean_i u_i) / eps_u)) - mean_z sigmoid((|T(z, t+1)| - T*) / eps)``: the discomfort
+        count ``frac(|T| > T*)`` becomes a sigmoid of width ``eps`` (temperature units), and
+        the fan's cost a sigmoid of width ``eps_u = eps * (ACTION_HIGH - ACTION_LOW)`` (action
+        units) in the mean command, so the gradient sees the fan's price. The airflow itself
+        stays the hard on/off decision on the detached mean command, as in the exact step
+        (no gradient flows through the switch). Both sigmoids tend to the exact step functions
+        as ``eps -> 0``.
+        """
+        centres, amplitudes = self.invaders(time_offset=0.5 * self.dt)  # mid-step positions
+        heat = gaussian_bumps(self._x, self._y, centres, amplitudes, self.invader_width)
+        mean_u = u.mean(-1, keepdim=True)  # (B, 1)
+        fan_on = mean_u.detach() < self.fan_threshold * self.ACTION_LOW
+        field = self.solver(self._field, source + heat, fan_on.to(torch.float32).squeeze(-1))
+        discomfort = torch.sigmoid((field.abs() - self.comfort_threshold) / eps)
+        eps_u = eps * (self.ACTION_HIGH - self.ACTION_LOW)
+        fan_price = torch.sigmoid((self.fan_threshold * self.ACTION_LOW - mean_u) / eps_u)
+        reward = -self.energy_cost * u.abs().mean(-1, keepdim=True) - self.fan_cost * fan_price
+        self._fan_on = fan_on.squeeze(-1)
+        return field, reward - discomfort.flatten(1).mean(-1, keepdim=True)

@@ -150,7 +150,15 @@ class PDEModelEnv(FieldControlEnv):
         self._disturbance = self._with_rows(self._disturbance, idx, self._bumps(disturbance))
         return self._bumps(initial)
 
-    def _advance(self, u: Tensor, source: Tensor) -> tuple[Tensor, Tensor]:
+    def _advance(
+        self, u: Tensor, source: Tensor, smoothing: float | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """One step (see the base hook). The reward is already smooth, so with a ``smoothing``
+        the surrogate is the exact reward, computed without in-place ops."""
+        if smoothing is not None:
+            field = self.solver(self._field, source + self._disturbance, None)
+            reward = -field.square().flatten(1).mean(-1) - self.action_cost * u.square().mean(-1)
+            return field, reward.unsqueeze(-1)
         field = self.solver(self._field, source.add_(self._disturbance), None)
         cells = field.flatten(1)
         # r = -mean_z T^2 - lambda mean_i u_i^2, as two dot products, shape (B, 1)

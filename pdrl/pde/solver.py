@@ -55,6 +55,12 @@ class ConvectionDiffusionSolver(nn.Module):
     away from Dirichlet walls this is ``h (4 kappa / dx^2 + |u|/dx + |v|/dy) <= cfl_safety``),
     which keeps the scheme monotone (maximum principle) and stable.
 
+    Autograd: when grad mode is on and ``T``, ``source`` or ``velocity_scale`` requires grad,
+    ``forward`` takes a differentiable path, the same step (same matrices and sweeps) written
+    with out-of-place ops; the step is linear in ``T`` and ``S``, so autograd gives its exact
+    adjoint (backpropagation through time).  Otherwise it takes the fast path with reused work
+    buffers and in-place ops; both paths agree to rounding.
+
     All constant matrices are registered buffers, so ``.to(device)`` moves them.  ``forward``
     makes no host-device synchronisation except the finiteness check of the output (one boolean
     per call; switch it off with ``check_output=False`` and call :func:`check_finite` yourself).
@@ -236,10 +242,15 @@ class ConvectionDiffusionSolver(nn.Module):
                 range-checked on CPU only (a check on CUDA would synchronise).
 
         Returns:
-            ``T_next (..., H, W)``, same dtype and device as ``T``.
+            ``T_next (..., H, W)``, same dtype and device as ``T``; differentiable w.r.t. the
+            inputs that require grad (see the class docstring).
         """
         scale = self._check_inputs(T, source, velocity_scale)
-        if self.method == "exponential":
+        inputs = (T, source, velocity_scale)
+        if torch.is_grad_enabled() and any(x is not None and x.requires_grad for x in inputs):
+            out = self._differentiable(T, source, scale)
+            checksum = out.detach().sum() if self.check_output else None
+        elif self.method == "exponential":
             out, checksum = self._exponential(T, source, scale)
         else:
             out = self._euler(T, source, scale)
@@ -297,6 +308,42 @@ class ConvectionDiffusionSolver(nn.Module):
                 f"velocity), got values in [{scale.min():.3g}, {scale.max():.3g}]"
             )
         return scale[..., None, None]
+
+    def _differentiable(
+        self, T: torch.Tensor, source: torch.Tensor | None, scale: torch.Tensor | None
+    ) -> torch.Tensor:
+        """The autograd path: ``T_next (..., H, W)`` from out-of-place ops only."""
+        if self.method == "euler":
+            coeffs = self.still_coeffs
+            if scale is not None:  # (..., 1, 1) -> (..., 1, 1, 1) against (5, H, W)
+                coeffs = coeffs + scale[..., None, :, :] * self.flow_coeffs
+            step_source = None if source is None else source * self.step_size
+            for _ in range(self.substeps):
+                T = apply_stencil(T, coeffs)
+                if step_source is not None:
+                    T = T + step_source
+            return T
+        state = T if scale is None else self._advect_half_differentiable(T, scale)
+        spectrum = self.decayed_y_t @ state @ self.decayed_x
+        if source is not None:
+            spectrum = spectrum + self.source_gain * (self.basis_y_t @ source @ self.basis_x)
+        state = self.basis_y @ spectrum @ self.basis_x_t
+        return state if scale is None else self._advect_half_differentiable(state, scale)
+
+    def _advect_half_differentiable(self, T: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+        """``A(dt/2)`` of :meth:`_advect_half` out of place: ``T (..., H, W)``, ``scale``
+        ``(..., 1, 1)``; each upwind band's shifted product is zero-padded to the flat field."""
+        cells = self.grid.nx * self.grid.ny
+        centre, neighbours = self._sweep_coefficients()
+        for _ in range(self.substeps // 2):
+            scaled = T * scale
+            flat_scaled = scaled.reshape(*scaled.shape[:-2], cells)
+            update = (centre * scaled).reshape(flat_scaled.shape)
+            for coeff, start, stop, shift in neighbours:
+                band = coeff * flat_scaled[..., start + shift : stop + shift]
+                update = update + nn.functional.pad(band, (start, cells - stop))
+            T = T + update.reshape(scaled.shape)
+        return T
 
     def _scratch(self, name: str, shape: torch.Size | tuple[int, ...]) -> torch.Tensor:
         """A contiguous work buffer of ``shape`` reused across calls (fresh large allocations

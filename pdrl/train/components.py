@@ -95,6 +95,7 @@ class Components:
     descriptor_dim: int
     frames_per_episode: int
     batch_size: int
+    reward_scale: float
     device: str
 
 
@@ -106,7 +107,7 @@ def build_components(spec: RunSpec) -> Components:
     action_spec = env.action_spec
     descriptor_dim = env.observation_spec[DESCRIPTOR_KEY].shape[-1]
     actor = make_actor(spec.algo.name, field_shape, action_spec, spec.model, descriptor_dim)
-    critic = make_critic(field_shape, action_spec, spec.model)
+    critic = make_critic(field_shape, action_spec, spec.model, action_field=env.adapter)
     actor.to(spec.device)
     critic.to(spec.device)
     frames = spec.horizon * spec.train.num_envs
@@ -119,8 +120,10 @@ def build_components(spec: RunSpec) -> Components:
             anneal_frames=noise.anneal_episodes * frames,
             ou_theta=noise.ou_theta,
             ou_dt=noise.ou_dt,
+            correlation_length=noise.correlation_length,
         ),
         env.action_spec_unbatched.to(spec.device),
+        centres=env.layout.centres,
     )
     check = FiniteActionCheck()
     policy = TensorDictSequential(actor, exploration, check)
@@ -160,6 +163,7 @@ def build_components(spec: RunSpec) -> Components:
         descriptor_dim=descriptor_dim,
         frames_per_episode=frames,
         batch_size=spec.algo.batch_size,
+        reward_scale=spec.algo.reward_scale,
         device=spec.device,
     )
 
@@ -196,8 +200,10 @@ class DDPGUpdater:
     """Gradient updates on replay samples: sample -> loss+backward -> Adam -> soft target update.
 
     ``descriptors`` ``(k, p)``: attached to every sample (the replay stores none; they are
-    constant within a layout) when the actor reads them. ``timings`` accumulates seconds per
-    phase: ``sample``, ``loss_backward``, ``optimizer``, ``target_update``.
+    constant within a layout) when the actor reads them. The replay keeps the env's rewards;
+    the loss sees them times ``parts.reward_scale`` (so ``Q`` is in scaled units). ``timings``
+    accumulates seconds per phase: ``sample``, ``loss_backward``, ``optimizer``,
+    ``target_update``.
     """
 
     parts: Components
@@ -216,6 +222,8 @@ class DDPGUpdater:
         for first in range(0, n, SAMPLE_CHUNK):
             c = min(SAMPLE_CHUNK, n - first)
             big = p.replay.sample(batch_size=c * size)
+            if p.reward_scale != 1.0:
+                big.set(("next", "reward"), big.get(("next", "reward")) * p.reward_scale)
             if p.uses_descriptors:
                 if self.descriptors is None:
                     raise RuntimeError("DDPGUpdater.descriptors must be set for ddpg_ad")

@@ -34,7 +34,12 @@ METRICS_HEADER = (
     "actor_loss",
     "noise_sigma",
     "wall_time_s",
+    "credit_corr",
+    "action_corr",
 )
+"""The columns of ``metrics.csv``, in order. ``credit_corr`` and ``action_corr`` (see
+:mod:`pdrl.train.diagnostics`) came last, later than the others: a run folder written before
+them is resumed by padding its rows with empty cells."""
 STATES = ("running", "completed", "failed")
 
 
@@ -128,10 +133,15 @@ class RunFolder:
         rows: list[list[str]] = []
         if self.metrics.exists():
             with open(self.metrics, newline="") as f:
-                for row in csv.reader(f):
-                    complete = row and len(row) == len(METRICS_HEADER) and row[0].isdigit()
-                    if complete and int(row[0]) <= episodes:
-                        rows.append(row)
+                lines = list(csv.reader(f))
+            header = tuple(lines[0]) if lines else ()
+            # a folder written before the last columns existed has a prefix of the header
+            old = header and header == METRICS_HEADER[: len(header)]
+            width = len(header) if old else len(METRICS_HEADER)
+            for row in lines:
+                complete = row and len(row) == width and row[0].isdigit()
+                if complete and int(row[0]) <= episodes:
+                    rows.append(row + [""] * (len(METRICS_HEADER) - width))
         kept = {int(r[0]): r for r in rows}  # last write of an episode wins
         missing = [e for e in range(1, episodes + 1) if e not in kept]
         if missing:

@@ -15,6 +15,9 @@ replay itself is journaled per episode (:class:`~pdrl.train.checkpoint.ReplayJou
 restarted run therefore continues bit for bit as if never stopped (CPU), whatever the
 checkpoint interval: episodes after the last checkpoint are simply recomputed, and
 ``metrics.csv`` is first cut back to the checkpointed episode (no duplicates, no gaps).
+The evaluation and its credit-assignment diagnostic (:mod:`pdrl.train.diagnostics`) draw no
+random numbers, and the reference controllers of ``references.json`` are scored before the
+global RNG is seeded, so neither changes the training curve.
 On CUDA the same holds only up to floating-point non-determinism (cuBLAS/cuDNN reduction
 order, atomics): same-seed runs start identically and then drift apart at round-off level, so
 curves agree statistically, not bit for bit. Changing ``num_threads`` between a run and its
@@ -23,8 +26,11 @@ resume can do the same on CPU.
 
 from __future__ import annotations
 
+import json
+import math
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +42,7 @@ from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
+from pdrl import baselines
 from pdrl.agents import noise_sigma
 from pdrl.agents.io import actor_payload
 from pdrl.config import ConfigError, RunSpec
@@ -48,6 +55,7 @@ from pdrl.train.components import (
     layout_descriptors,
     make_collector,
 )
+from pdrl.train.diagnostics import DIAGNOSTIC_COLUMNS, credit_diagnostics
 from pdrl.train.evaluate import evaluate
 from pdrl.train.guards import Divergence, StopFlag, check_batch
 from pdrl.train.loggers import make_logger
@@ -56,6 +64,9 @@ from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
 RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads", "plot")
+REFERENCES_FILE = "references.json"
+"""Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
+EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -85,6 +96,11 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
         else:
             out[key] = v
     return out
+
+
+def _loggable(value: Any) -> bool:
+    """True for a metric value worth sending to the dashboard (not absent, not NaN)."""
+    return value is not None and not (isinstance(value, float) and math.isnan(value))
 
 
 def _free(key: str) -> bool:
@@ -181,12 +197,15 @@ class Trainer:
             return TrainResult(folder.root, "completed", total, total, msg, 0)
         atomic_write_bytes(folder.config, yaml.safe_dump(self.config, sort_keys=False).encode())
 
+        state, path = load_checkpoint(folder)
+        start = state["episode"] if state else 0
+        references = None
+        if state is None or not (folder.root / REFERENCES_FILE).exists():
+            references = self.write_references()  # before seeding: draws leave no trace
         torch.manual_seed(spec.seed)
         self.parts = p = build_components(spec)
         upd = DDPGUpdater(p)
         journal = ReplayJournal(folder)
-        state, path = load_checkpoint(folder)
-        start = state["episode"] if state else 0
         warm_left = max(0, spec.algo.warmup_episodes - start)
         collector = make_collector(p, total - start, warm_left) if start < total else None
         if state:
@@ -202,6 +221,8 @@ class Trainer:
         exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{spec.seed}"
         logger = make_logger(spec.logger, folder.root, exp_name, self.config)
         folder.write_status("running", start, total, note)
+        if references and not start:  # once, before episode 1 (wandb steps only go forward)
+            logger.log({f"reference/{k}": v for k, v in references.items()}, step=0)
         self._done = start
         if start:
             print(f"{folder.root}: {note}")
@@ -262,7 +283,7 @@ class Trainer:
                     "episode": n,
                     "env_steps": steps,
                     "mean_reward": float(batch.get(("next", "reward")).mean()),
-                    "eval_mean_reward": self._maybe_evaluate(n),
+                    **self._maybe_evaluate(n),
                     "critic_loss": critic_loss,
                     "actor_loss": actor_loss,
                     "noise_sigma": sigma,
@@ -270,7 +291,7 @@ class Trainer:
                 }
                 folder.append_metrics(row)
                 self._done = n
-                scalars = {k: v for k, v in row.items() if v is not None and k != "episode"}
+                scalars = {k: v for k, v in row.items() if _loggable(v) and k != "episode"}
                 scalars["env_steps_per_s"] = frames / max(t_collect, 1e-9)
                 if learn:
                     scalars["updates_per_s"] = n_updates / max(t_update, 1e-9)
@@ -317,17 +338,71 @@ class Trainer:
         self.parts.exploration.step(self.parts.frames_per_episode)
         return upd.update(n_updates, n)
 
-    def _maybe_evaluate(self, n: int) -> float | None:
-        """Deterministic evaluation every ``eval_every`` episodes and after the last one."""
+    def _maybe_evaluate(self, n: int) -> dict[str, float | None]:
+        """Deterministic evaluation every ``eval_every`` episodes and after the last one.
+
+        Returns the :data:`EVAL_COLUMNS` of episode ``n``'s metrics row: the evaluation's mean
+        reward per step and the credit-assignment diagnostics on its states (NaN where every
+        state was skipped), or ``None`` for each when ``n`` is not evaluated.
+        """
         spec, p = self.spec, self.parts
         every = spec.train.eval_every
         if not every or (n % every and n != spec.train.episodes):
-            return None
+            return dict.fromkeys(EVAL_COLUMNS)
         p.eval_policy[-1].start_episode(n)
         try:
-            return evaluate(p.eval_env, p.eval_policy, spec.train.eval_seed)
+            score, rollout = evaluate(
+                p.eval_env, p.eval_policy, spec.train.eval_seed, return_rollout=True
+            )
         except FloatingPointError as err:
             raise Divergence(f"in the evaluation after episode {n}: {err}") from err
+        layout = getattr(p.eval_env, "base_env", p.eval_env).layout
+        credit = credit_diagnostics(p.critic, rollout, layout.labels, layout.k)
+        return {"eval_mean_reward": score, **credit}
+
+    def write_references(self) -> dict[str, float] | None:
+        """Score the reference controllers on this run's evaluation episodes into
+        ``<run dir>/references.json``; returns the scores, or ``None`` (with a warning) when
+        they could not be computed (the run goes on without them).
+
+        :meth:`run` calls it at the start of a fresh run, and on resuming a folder that lacks
+        the file (a run started before it existed); a resume never rescores an existing file,
+        and a finished run is left as it is. The file plays no part in resuming.
+
+        The file (one JSON object): ``env``, ``action_dim``, ``eval_episodes``, ``eval_seed``
+        and what :func:`pdrl.baselines.reference_scores` returns: ``zero``,
+        ``best_constant``, ``proportional`` (mean reward per step, the unit of
+        ``eval_mean_reward``) and ``best_constant_value`` (the constant action itself);
+        a non-finite value is written as ``null``.
+        """
+        spec = self.spec
+        path = self.folder.root / REFERENCES_FILE
+        try:
+            scores = baselines.reference_scores(
+                spec.env_name,
+                spec.action_dim,
+                episodes=spec.train.eval_episodes,
+                seed=spec.train.eval_seed,
+                device=spec.device,
+                env_constants=spec.env_constants,
+            )
+        except Exception as err:  # noqa: BLE001 - a reference must never stop training
+            warnings.warn(
+                f"reference controllers not scored ({type(err).__name__}: {err}); "
+                f"{path} not written, training goes on",
+                stacklevel=2,
+            )
+            return None
+        scores = {k: float(v) for k, v in scores.items()}
+        doc = {
+            "env": spec.env_name,
+            "action_dim": spec.action_dim,
+            "eval_episodes": spec.train.eval_episodes,
+            "eval_seed": spec.train.eval_seed,
+            **{k: v if math.isfinite(v) else None for k, v in scores.items()},
+        }
+        atomic_write_bytes(path, (json.dumps(doc, indent=1) + "\n").encode(), durable=False)
+        return {k: v for k, v in scores.items() if math.isfinite(v)}
 
     def _finish(self, total: int) -> TrainResult:
         spec, folder, p = self.spec, self.folder, self.parts

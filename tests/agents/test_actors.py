@@ -169,11 +169,11 @@ def test_unknown_algo_is_rejected():
         make_actor("td3", (3, 3), Bounded(-1.0, 1.0, shape=(9,)), SMALL)
 
 
-def test_critic_shape_and_action_normalisation():
+def test_concat_critic_shape_and_action_normalisation():
     spec = Bounded(-0.5, 0.0, shape=(25,))
-    critic = make_critic((50, 50), spec, SMALL)
+    critic = make_critic((50, 50), spec, ModelConfig(hidden=16, critic="concat"))
     td = _td((50, 50), 25, batch=4)
     td["action"] = torch.full((4, 25), -0.25)
     assert critic(td)["state_action_value"].shape == (4, 1)
-    torch.testing.assert_close(critic.module.mid, torch.full((25,), -0.25))
-    torch.testing.assert_close(critic.module.half_range, torch.full((25,), 0.25))
+    torch.testing.assert_close(critic.module.normalise.mid, torch.full((25,), -0.25))
+    torch.testing.assert_close(critic.module.normalise.half_range, torch.full((25,), 0.25))

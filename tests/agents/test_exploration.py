@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -58,3 +60,30 @@ def test_ou_noise_is_correlated_in_time_and_restarts_with_is_init():
 def test_unknown_noise_kind_is_rejected():
     with pytest.raises(ValueError, match="noise.kind='uniform'"):
         make_exploration(NoiseConfig("uniform"), Bounded(-1.0, 1.0, shape=(2,)))
+
+
+def test_spatially_correlated_noise_keeps_the_scale_and_correlates_neighbours():
+    centres = torch.tensor([[0.1, 0.5], [0.2, 0.5], [0.9, 0.5]])  # two close, one far
+    spec = Bounded(-1.0, 1.0, shape=(3,))
+    cfg = NoiseConfig("gaussian", 0.2, 0.2, anneal_frames=1, correlation_length=0.1)
+    noise = make_exploration(cfg, spec, centres=centres)
+    torch.manual_seed(0)
+    with set_exploration_type(ExplorationType.RANDOM):
+        out = noise(TensorDict({"action": torch.zeros(20000, 3)}, [20000]))["action"]
+    std = out.std(dim=0)
+    torch.testing.assert_close(std, torch.full((3,), 0.2), atol=0.006, rtol=0)
+    corr = torch.corrcoef(out.T)
+    expected_near = math.exp(-(0.1**2) / (2 * 0.1**2))  # exp(-1/2)
+    assert abs(float(corr[0, 1]) - expected_near) < 0.03
+    assert abs(float(corr[0, 2])) < 0.03  # 0.8 apart: exp(-32), independent
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        still = noise(TensorDict({"action": torch.zeros(4, 3)}, [4]))["action"]
+    assert torch.equal(still, torch.zeros(4, 3))
+
+
+def test_correlated_noise_needs_gaussian_and_centres():
+    spec = Bounded(-1.0, 1.0, shape=(2,))
+    with pytest.raises(ValueError, match="correlation_length=0.1 needs noise.kind='gaussian'"):
+        make_exploration(NoiseConfig("ou", correlation_length=0.1), spec, torch.rand(2, 2))
+    with pytest.raises(ValueError, match="the actuator centres"):
+        make_exploration(NoiseConfig("gaussian", correlation_length=0.1), spec)

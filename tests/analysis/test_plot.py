@@ -152,8 +152,8 @@ def drawn(monkeypatch):
     """The figures plot_sweep saves, in order, as (figure, its first axes)."""
     figures = []
 
-    def recording_plot_env(curves):
-        fig = real_plot_env(curves)
+    def recording_plot_env(curves, *args, **kwargs):
+        fig = real_plot_env(curves, *args, **kwargs)
         figures.append((fig, fig.axes[0]))
         return fig
 

@@ -39,6 +39,7 @@ TINY = (
     "algo.batch_size=16",
     "algo.buffer_size=1000",
     "algo.noise.anneal_episodes=4",
+    "algo.warmup_episodes=1",
 )
 WALL_COLUMNS = ("wall_time_s",)  # the only non-deterministic metrics column (contract header)
 PROCESS_TIMEOUT_S = 180

@@ -59,7 +59,14 @@ CASES = {
     ),
     "loss": (
         rf"non-finite critic loss at episode 3, update {UPDATES_PER_EPISODE + 1}",
-        poison_after_episode_2(lambda parts: parts.loss.value_network_params.values(True, True)),
+        poison_after_episode_2(
+            # the float tensors only: the field critic's adapter holds integer region labels
+            lambda parts: [
+                p
+                for p in parts.loss.value_network_params.values(True, True)
+                if p.is_floating_point()
+            ]
+        ),
     ),
 }
 

@@ -30,16 +30,19 @@ def test_every_env_algo_composition_builds(env, algo):
     assert parts.env.action_spec.is_in(td["action"])
 
 
-def test_defaults_are_the_ddpg_papers():
-    algo = validate_config(compose_config(*TINY)).algo
-    assert (algo.actor_lr, algo.critic_lr, algo.gamma, algo.tau, algo.batch_size) == (
-        1e-4,
-        1e-3,
-        0.99,
-        1e-3,
-        16,  # TINY shrinks the batch; the config default is 64
-    )
-    assert validate_config(compose_config()).algo.batch_size == 64
+def test_defaults_are_the_ddpg_papers_but_for_the_per_env_agent_settings():
+    algo = validate_config(compose_config("algo.tau=0.001")).algo
+    assert (algo.actor_lr, algo.critic_lr, algo.gamma, algo.batch_size) == (1e-4, 1e-3, 0.99, 64)
+    for env, scale, start in (("pde_model", 10.0, None), ("heat_invader", 0.1, -0.05)):
+        spec = validate_config(compose_config(f"env={env}", "action_dim=25"))
+        # conf/agent_defaults/<env>.yaml: the same for every algorithm
+        assert (spec.algo.tau, spec.algo.reward_scale) == (0.005, scale)
+        assert (spec.algo.warmup_episodes, spec.model.initial_action) == (5, start)
+        assert spec.model.critic == "field"
+        spec_ddpg = validate_config(compose_config(f"env={env}", "action_dim=25", "algo=ddpg"))
+        assert spec_ddpg.algo.reward_scale == scale
+    # a command-line override still wins over the per-env setting
+    assert validate_config(compose_config("algo.tau=0.02")).algo.tau == 0.02
 
 
 # (overrides, regex the message must match): each names the key, the value and what is allowed
@@ -67,6 +70,18 @@ BAD = [
     (["algo.updates_per_step=0"], r"algo.updates_per_step=0.0 is invalid: must be a finite"),
     (["algo.warmup_episodes=-1"], r"algo.warmup_episodes=-1 is invalid: must be an integer >= 0"),
     (["algo.warmup_episodes=5"], r"algo.warmup_episodes=5 is invalid: must be < train.episodes=5"),
+    (["algo.reward_scale=0"], r"algo.reward_scale=0.0 is invalid: must be a finite number > 0"),
+    (["model.critic=mlp"], r"model.critic='mlp' is invalid: allowed values are \['field', 'conc"),
+    (["model.critic_channels=0"], r"model.critic_channels=0 is invalid: must be an integer >= 1"),
+    (["model.initial_action=2.0"], r"model.initial_action=2.0 is invalid: must lie strictly ins"),
+    (["model.initial_action=x"], r"model.initial_action='x' is invalid: expected a number"),
+    (["env=heat_invader", "action_dim=25", "model.initial_action=0.0"], r"\(-0.5, 0.0\)"),
+    (["algo=ddpg_ad", "algo.local_channels=-1"], r"algo.local_channels=-1 is invalid: must be"),
+    (["algo.noise.correlation_length=-1"], r"algo.noise.correlation_length=-1.0 is invalid"),
+    (
+        ["algo.noise.kind=ou", "algo.noise.correlation_length=0.1"],
+        r"algo.noise.correlation_length=0.1 is invalid with algo.noise.kind='ou'",
+    ),
     (["algo.noise.kind=uniform"], r"algo.noise.kind='uniform' is invalid: allowed values"),
     (["algo.noise.sigma_end=0.9"], r"algo.noise.sigma_end=0.9 is invalid: .*<= 0.5"),
     (["algo.noise.anneal_episodes=0"], r"algo.noise.anneal_episodes=0 is invalid"),

@@ -70,18 +70,26 @@ def test_non_finite_field_from_the_solver_names_episode_and_step(tmp_path, monke
 
 
 def test_nan_reward_is_caught_before_it_reaches_the_replay(tmp_path, monkeypatch):
-    from pdrl.envs.pde_model import PDEModelEnv
+    import pdrl.train.components as comp
 
-    advance, calls = PDEModelEnv._advance, {"n": 0}
+    build = comp.build_components
 
-    def bad_reward(self, u, source):
-        field, reward = advance(self, u, source)
-        calls["n"] += 1
-        if calls["n"] == 10 + 10:  # episode 2, last step: no later action sees it
-            reward = torch.full_like(reward, float("nan"))
-        return field, reward
+    def build_with_bad_reward(spec):
+        # the training env's own steps only (the reference controllers run other envs)
+        parts = build(spec)
+        advance, calls = parts.env._advance, {"n": 0}
 
-    monkeypatch.setattr(PDEModelEnv, "_advance", bad_reward)
+        def bad_reward(u, source):
+            field, reward = advance(u, source)
+            calls["n"] += 1
+            if calls["n"] == 10 + 10:  # episode 2, last step: no later action sees it
+                reward = torch.full_like(reward, float("nan"))
+            return field, reward
+
+        parts.env._advance = bad_reward
+        return parts
+
+    monkeypatch.setattr("pdrl.train.trainer.build_components", build_with_bad_reward)
     result = train(tmp_path, "train.eval_every=0")
     _assert_failed(tmp_path, result, "non-finite next/reward at episode 2, step 10", rows=1)
 

@@ -197,5 +197,5 @@ def test_completed_run_says_so_and_does_nothing(reference, capsys):
 
 def test_resuming_with_a_different_config_is_refused(reference):
     config = compose_config(*TINY, f"train.episodes={EPISODES}", "algo.tau=0.01")
-    with pytest.raises(ConfigError, match=r"different config \(algo.tau: 0.001 -> 0.01\)"):
+    with pytest.raises(ConfigError, match=r"different config \(algo.tau: 0.005 -> 0.01\)"):
         Trainer(validate_config(config), reference, config).run()

@@ -25,6 +25,7 @@ TINY = (
     "train.progress=false",
     "logger=none",
     "algo.batch_size=16",
+    "algo.warmup_episodes=1",
     "model.hidden=16",
     "model.head_hidden=8",
 )

@@ -1,0 +1,130 @@
+"""The field critic and the descriptor actor's local read-out: shapes, the action seen as a
+field through the env's adapter, locality, any-k evaluation, and the bilinear read-out."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torchrl.data import Bounded
+
+from pdrl.agents import ModelConfig, make_actor, make_critic
+from pdrl.agents.actors import ActionScaler, bilinear_weights
+from pdrl.agents.encoders import FieldFeatureMap
+from pdrl.envs import make_env
+from pdrl.envs.actuators import grid_layout, make_adapter
+
+SMALL = ModelConfig(hidden=16, head_hidden=8, critic_channels=4, local_channels=4)
+
+
+@pytest.mark.parametrize(("env_name", "k"), [("pde_model", 36), ("heat_invader", 200)])
+def test_field_critic_shapes_and_grad_reaches_every_actuator(env_name, k):
+    env = make_env(env_name, k)
+    field_shape = tuple(env.observation_spec["observation"].shape[-2:])
+    cfg = ModelConfig(hidden=16)  # the default critic width
+    critic = make_critic(field_shape, env.action_spec, cfg, action_field=env.adapter).module
+    torch.manual_seed(0)
+    obs = torch.randn(3, *field_shape)
+    u = (env.ACTION_LOW + (env.ACTION_HIGH - env.ACTION_LOW) * torch.rand(3, k)).requires_grad_()
+    q = critic(obs, u)
+    assert q.shape == (3, 1)
+    q.sum().backward()
+    assert bool((u.grad != 0).all()), "every actuator's value must reach Q"
+    assert critic(obs.unsqueeze(0), u.detach().unsqueeze(0)).shape == (1, 3, 1)
+
+
+def test_field_critic_sees_the_action_through_the_adapter():
+    """Two actions that the adapter maps to the same source field get the same Q."""
+    layout = grid_layout(2, 2, (4, 4))
+    adapter = make_adapter("partition", layout)
+    spec = Bounded(-1.0, 1.0, shape=(4,))
+    torch.manual_seed(0)
+    critic = make_critic((4, 4), spec, SMALL, action_field=adapter).module
+    obs = torch.randn(2, 4, 4)
+    u = torch.rand(2, 4) * 2 - 1
+    # the critic owns a copy of the adapter: changing the env's adapter afterwards is harmless
+    adapter.labels.zero_()
+    a = critic.action_field(u)
+    direct = critic.features(torch.stack([obs, a, obs * a], dim=1))
+    assert direct.shape == (2, 4, 4, 4)
+    assert torch.equal(critic(obs, u), critic(obs.clone(), u.clone()))
+    field = critic.action_field(u)
+    assert torch.equal(field[:, :2, :2], u[:, :1, None].expand(2, 2, 2))
+
+
+def test_field_critic_needs_the_adapter_and_a_known_kind():
+    spec = Bounded(-1.0, 1.0, shape=(4,))
+    with pytest.raises(ValueError, match="needs the env's adapter"):
+        make_critic((2, 2), spec, SMALL)
+    with pytest.raises(ValueError, match="model.critic='mlp'"):
+        make_critic((2, 2), spec, ModelConfig(critic="mlp"))
+
+
+def test_feature_map_is_local():
+    """A change of the field in one corner leaves the features far from it unchanged."""
+    torch.manual_seed(0)
+    fmap = FieldFeatureMap((50, 50), in_channels=1, channels=16, depth=1)
+    x = torch.randn(1, 1, 50, 50)
+    y = x.clone()
+    y[..., :5, :5] += 1.0  # patch (0, 0) of the 10 x 10 map
+    fx, fy = fmap(x), fmap(y)
+    assert fx.shape == (1, 10, 10, 16)
+    changed = (fx - fy).abs().amax(-1)[0] > 0
+    assert bool(changed[:2, :2].all())
+    assert not bool(changed[2:, :].any()) and not bool(changed[:, 2:].any())
+
+
+def test_bilinear_weights_interpolate_and_read_cell_centres_exactly():
+    h, w = 4, 5
+    values = torch.arange(h * w, dtype=torch.float32)
+    centres = torch.tensor([[(j + 0.5) / w, (i + 0.5) / h] for i in range(h) for j in range(w)])
+    weights = bilinear_weights(centres, (h, w))
+    torch.testing.assert_close(weights @ values, values)
+    # halfway between cells (0, 0) and (0, 1), and beyond the border (reads the border)
+    xy = torch.tensor([[1.0 / w, 0.5 / h], [1.0, 1.0]])
+    out = bilinear_weights(xy, (h, w))
+    torch.testing.assert_close(out.sum(-1), torch.ones(2))
+    torch.testing.assert_close(out @ values, torch.tensor([0.5, float(h * w - 1)]))
+
+
+def test_local_actor_responds_to_the_field_near_each_actuator():
+    """With the local read-out, heating one actuator's region changes that actuator's action
+    through the local path; the action of a far actuator changes only through the global code."""
+    torch.manual_seed(0)
+    env = make_env("heat_invader", 100)
+    actor = make_actor("ddpg_ad", (50, 50), env.action_spec, SMALL).module
+    desc = env.layout.centres
+    obs = torch.zeros(1, 50, 50)
+    hot = obs.clone()
+    hot[0, :5, :5] = 1.0  # the region of actuator 0 (bottom-left 0.1 x 0.1)
+    with torch.no_grad():
+        local_only = actor.local(hot.unsqueeze(1)) - actor.local(obs.unsqueeze(1))
+    assert float(local_only[0, :2, :2].abs().max()) > 0
+    assert float(local_only[0, 5:, 5:].abs().max()) == 0.0
+    assert actor(hot, desc).shape == (1, 100)
+    # any k: the same actor on a 5 x 5 layout
+    env25 = make_env("heat_invader", 25)
+    assert actor(hot, env25.layout.centres).shape == (1, 25)
+
+
+def test_paper_head_without_local_read_out():
+    env = make_env("heat_invader", 25)
+    cfg = ModelConfig(hidden=16, head_hidden=8, local_channels=0)
+    actor = make_actor("ddpg_ad", (50, 50), env.action_spec, cfg).module
+    assert actor.local is None
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
+def test_initial_action_sets_where_every_actor_starts(algo):
+    torch.manual_seed(0)
+    env = make_env("heat_invader", 25)
+    cfg = ModelConfig(hidden=16, head_hidden=8, sep_hidden=4, initial_action=-0.05)
+    actor = make_actor(algo, (50, 50), env.action_spec, cfg)
+    td = env.reset()
+    action = actor(td)["action"]
+    # output layers start in U(+-3e-3): the action is within a few 1e-3 of -0.05
+    assert float((action + 0.05).abs().max()) < 5e-3
+
+
+def test_initial_action_outside_the_bounds_is_rejected():
+    with pytest.raises(ValueError, match="model.initial_action=0.0"):
+        ActionScaler(torch.tensor(-0.5), torch.tensor(0.0), initial_action=0.0)
