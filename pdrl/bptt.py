@@ -238,12 +238,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--eval-seed", type=int, default=DEFAULT_EVAL_SEED)
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--device", default="cpu")
+    parser.add_argument(
+        "--local-channels",
+        type=int,
+        default=ModelConfig.local_channels,
+        help="the actor's local read-out channels (0: the paper's head; see ModelConfig)",
+    )
     parser.add_argument("--out", type=Path, default=None, help="JSON summary to write")
     args = parser.parse_args(argv)
+    if args.local_channels < 0:
+        parser.error(f"--local-channels must be >= 0, got {args.local_channels}")
     result = train_bptt(
         args.env,
         args.action_dim,
-        model=None,
+        model=ModelConfig(local_channels=args.local_channels),
         iterations=args.iterations,
         batch_episodes=args.batch_episodes,
         lr=args.lr,
@@ -260,7 +268,7 @@ def main(argv: list[str] | None = None) -> dict:
         seed=args.eval_seed,
         device=args.device,
     )
-    summary = {**result.to_dict(), "references": refs}
+    summary = {**result.to_dict(), "local_channels": args.local_channels, "references": refs}
     print(
         f"mean reward per step on {args.eval_episodes} eval episodes (seed {args.eval_seed}): "
         f"bptt {result.score:.4f} (initial {result.initial_score:.4f}), zero {refs['zero']:.4f}, "

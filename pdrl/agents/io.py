@@ -36,12 +36,14 @@ def actor_payload(
 def load_actor(path: str | os.PathLike, device: str = "cpu") -> TensorDictModule:
     """Rebuild the deterministic actor from a saved :func:`actor_payload` (no env needed)."""
     payload = torch.load(path, map_location=device, weights_only=True)
+    # payloads written before the local read-out existed hold the paper's head
+    model = {"local_channels": 0, **payload["model"]}
     spec = Bounded(payload["action_low"], payload["action_high"], shape=payload["action_low"].shape)
     actor = make_actor(
         payload["algo"],
         tuple(payload["field_shape"]),
         spec,
-        ModelConfig(**payload["model"]),
+        ModelConfig(**model),
         payload["descriptor_dim"],
     )
     actor.module.load_state_dict(payload["state_dict"])

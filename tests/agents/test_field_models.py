@@ -119,8 +119,8 @@ def test_initial_action_sets_where_every_actor_starts(algo):
     env = make_env("heat_invader", 25)
     cfg = ModelConfig(hidden=16, head_hidden=8, sep_hidden=4, initial_action=-0.05)
     actor = make_actor(algo, (50, 50), env.action_spec, cfg)
-    td = env.reset()
-    action = actor(td)["action"]
+    with torch.no_grad():
+        action = actor(env.reset())["action"]
     # output layers start in U(+-3e-3): the action is within a few 1e-3 of -0.05
     assert float((action + 0.05).abs().max()) < 5e-3
 
@@ -128,3 +128,24 @@ def test_initial_action_sets_where_every_actor_starts(algo):
 def test_initial_action_outside_the_bounds_is_rejected():
     with pytest.raises(ValueError, match="model.initial_action=0.0"):
         ActionScaler(torch.tensor(-0.5), torch.tensor(0.0), initial_action=0.0)
+
+
+def test_actor_payload_round_trip_and_old_payloads_load_as_the_paper_head(tmp_path):
+    import dataclasses
+
+    from pdrl.agents.io import actor_payload, load_actor
+
+    env = make_env("pde_model", 9)
+    td = env.reset()
+    for local in (8, 0):
+        cfg = ModelConfig(hidden=16, head_hidden=8, local_channels=local)
+        actor = make_actor("ddpg_ad", (3, 3), env.action_spec, cfg)
+        payload = actor_payload(actor, "ddpg_ad", (3, 3), env.action_spec, cfg)
+        if local == 0:  # as written before local_channels existed
+            payload["model"] = {
+                k: v for k, v in dataclasses.asdict(cfg).items() if k != "local_channels"
+            }
+        torch.save(payload, tmp_path / "actor.pt")
+        loaded = load_actor(tmp_path / "actor.pt")
+        with torch.no_grad():
+            assert torch.equal(loaded(td.clone())["action"], actor(td.clone())["action"])
