@@ -1,0 +1,103 @@
+"""``python -m pdrl.evaluate``: a finished run's actor scored beside the references, on its own
+episodes or zero-shot on another layout (ddpg_ad only), and clear exit-2 errors."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from pdrl.config import validate_config
+from pdrl.envs.actuators import layout_for
+from pdrl.evaluate import EXIT_BAD_INPUT, jittered, main
+from pdrl.train import Trainer
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+TINY = (
+    "env=pde_model",
+    "action_dim=16",
+    "env.horizon=10",
+    "train.episodes=3",
+    "algo.warmup_episodes=1",
+    "train.eval_every=3",
+    "train.eval_episodes=2",
+    "train.progress=false",
+    "logger=none",
+    "algo.batch_size=16",
+    "model.hidden=16",
+    "model.head_hidden=8",
+)
+
+
+def _train(run_dir: Path, algo: str) -> Path:
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = OmegaConf.to_container(compose("config", overrides=[*TINY, f"algo={algo}"]))
+    torch.manual_seed(0)
+    assert Trainer(validate_config(cfg), run_dir, cfg).run().state == "completed"
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    return {algo: _train(root / algo, algo) for algo in ("ddpg_ad", "ddpg")}
+
+
+def test_the_actor_row_repeats_the_runs_final_evaluation(runs, capsys):
+    results = main([str(runs["ddpg_ad"])])
+    with open(runs["ddpg_ad"] / "metrics.csv", newline="") as f:
+        final = float(list(csv.DictReader(f))[-1]["eval_mean_reward"])
+    assert results["actor"] == pytest.approx(final, rel=1e-5)
+    assert set(results) == {"actor", "zero action", "proportional"} | {
+        k for k in results if k.startswith("best constant (u=")
+    }
+    assert results["proportional"] > results["zero action"]
+    assert "proportional" in capsys.readouterr().out
+
+
+def test_ddpg_ad_runs_zero_shot_on_other_layouts(runs, tmp_path):
+    other_k = main([str(runs["ddpg_ad"]), "--action-dim", "4"])
+    moved = main([str(runs["ddpg_ad"]), "--jitter", "0.05", "--gif", str(tmp_path / "ep.gif")])
+    for results in (other_k, moved):
+        assert all(math.isfinite(v) and v < 0 for v in results.values())
+    assert (tmp_path / "ep.gif").stat().st_size > 0
+
+
+def test_jittered_layout_moves_the_centres_and_keeps_every_region():
+    base = layout_for(100, (50, 50))
+    moved = jittered(base, 0.02, seed=3)
+    shift = (moved.centres - base.centres.double()).abs()
+    assert 0 < float(shift.max()) < 0.2
+    assert torch.equal(moved.centres, jittered(base, 0.02, seed=3).centres)
+    assert torch.unique(moved.labels).numel() == 100
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--action-dim", "4"], "a ddpg actor has 16 fixed outputs"),
+        (["--jitter", "0.1"], "only ddpg_ad reads the action descriptors"),
+        (["--jitter", "-1"], "--jitter must be >= 0, got -1.0"),
+        (["--action-dim", "0"], "--action-dim must be >= 1, got 0"),
+        (["--action-dim", "7"], "env=pde_model with action_dim=7"),
+    ],
+)
+def test_bad_input_exits_2_with_one_error_line(runs, args, message, capsys):
+    algo = "ddpg" if "fixed outputs" in message or "descriptors" in message else "ddpg_ad"
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(runs[algo]), *args])
+    assert exit_info.value.code == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+
+
+def test_a_folder_without_a_finished_run_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(tmp_path)])
+    assert exit_info.value.code == EXIT_BAD_INPUT
+    assert "must be a finished pdrl run folder" in capsys.readouterr().err
