@@ -20,7 +20,7 @@ model:                  # (ours) shared by the three actors and the critic (pape
   hidden: 128           # encoder width h, critic hidden width
   encoder_layers: 2     # depth of the MLP encoder
   head_hidden: 32       # first head layer of ddpg / ddpg_ad (ddpg_sep: algo.sep_hidden)
-  critic: field         # field: Q on [T, A(u)], shared across space | concat: DDPG's flat critic
+  critic: field         # field: Q on [T, A(u), T A(u)], shared across space | concat: DDPG's
   critic_channels: 16   # feature channels of the field critic
   initial_action: null  # action the actors start near (action units); null = the mid-action
 

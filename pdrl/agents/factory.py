@@ -28,7 +28,8 @@ class ModelConfig:
     encoder depth; ``head_hidden`` (m): first head layer of ``ddpg``/``ddpg_ad``;
     ``sep_hidden``: hidden width of each of ``ddpg_sep``'s ``k`` head networks;
     ``descriptor_features``: ``raw`` (the paper's ``c``) or ``fourier`` features of ``c``;
-    ``critic``: one of :data:`CRITIC_KINDS` (``field``: on ``[T, A(u)]``, ``concat``: DDPG's);
+    ``critic``: one of :data:`CRITIC_KINDS` (``field``: on ``[T, A(u), T A(u)]``; ``concat``:
+    DDPG's);
     ``critic_channels``: feature channels of the field critic; ``local_channels``: channels of
     ``ddpg_ad``'s local read-out of the field at each descriptor (0 = none, the paper's head);
     ``initial_action``: the action every actor starts near (action units; ``None`` = mid).
