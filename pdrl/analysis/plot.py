@@ -275,7 +275,7 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
             draw_references(ax, read_run_references(run_dir).values)
         except RunLoadError as err:
             warnings.warn(f"no reference lines: {err}", stacklevel=2)
-    ax.set_title(_run_title(run_dir))
+    ax.set_title(_run_title(run_dir), fontsize=10)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("Episode")
     ax.set_ylabel("Mean Reward Per Step")
@@ -287,11 +287,12 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
 
 
 def _run_title(run_dir: Path) -> str:
-    """``"Heat Invader, k=100, DDPG with Action Descriptors, seed 3"`` or the folder name."""
+    """``"Heat Invader, k=100, seed 3"`` over ``"DDPG with Action Descriptors"`` (two lines, so
+    the title fits the panel) or the folder name."""
     try:
         cfg = read_config(run_dir)
         env, algo = cfg["env"]["name"], cfg["algo"]["name"]
-        return f"{env_title(env)}, k={cfg['action_dim']}, {algo_label(algo)}, seed {cfg['seed']}"
+        return f"{env_title(env)}, k={cfg['action_dim']}, seed {cfg['seed']}\n{algo_label(algo)}"
     except (RunLoadError, KeyError, TypeError):
         return run_dir.name
 
