@@ -12,9 +12,7 @@ collection; evaluation and checkpoints add ~2-5 %). Times are the best of 3 repe
 (robust to other load on a shared machine), on ``--threads`` torch threads (default 1).
 
 Checks in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
-* ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder and critic) <= 2 x ``ddpg``'s
-  (the descriptor head runs at every one of the k descriptors and reads the field's feature
-  map there; ``benchmarks/bench_critic.py`` splits the cost);
+* ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder) <= 1.5 x ``ddpg``'s;
 * ``ddpg_sep``'s ensemble heads (forward + backward, batch 64, k=256) >= 10 x faster than a
   Python loop over ``k`` separate ``nn.Sequential`` heads with the same weights.
 """
@@ -143,10 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     ok = True
     ratio = results[("heat_invader", 200, "ddpg_ad")]["update"]
     ratio /= results[("heat_invader", 200, "ddpg")]["update"]
-    passed = ratio <= 2.0
+    passed = ratio <= 1.5
     ok &= passed
     print(
-        f"ddpg_ad / ddpg per update, heat_invader k=200: {ratio:.2f}x (<= 2x) "
+        f"ddpg_ad / ddpg per update, heat_invader k=200: {ratio:.2f}x (<= 1.5x) "
         f"{'PASS' if passed else 'FAIL'}"
     )
     if ("pde_model", 256, "ddpg") in results:
