@@ -31,7 +31,7 @@ from tensordict import TensorDictBase
 from torch import Tensor
 
 from pdrl.envs import ENV_NAMES, ENVS, make_env
-from pdrl.envs.base import FieldControlEnv
+from pdrl.envs.base import FieldControlEnv, check_int
 
 #: Default proportional gains (ours), tuned on the default constants: PDE Model 10 (per unit
 #: time; ``gain * dt = 0.5``, well inside the discrete stability limit ``gain * dt < 2``),
@@ -117,12 +117,6 @@ class _ConstantGrid:
         return td
 
 
-def _check_count(name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-    return value
-
-
 def best_constant(
     name: str,
     action_dim: int,
@@ -144,7 +138,7 @@ def best_constant(
             spanning ``[ACTION_LOW, ACTION_HIGH]``.
         env_constants: overrides of the env's constants (see :func:`pdrl.envs.make_env`).
     """
-    episodes = _check_count("episodes", episodes)
+    episodes = check_int("episodes", episodes)
     low, high = ENVS[name].ACTION_LOW, ENVS[name].ACTION_HIGH
     if values is None:
         grid = torch.linspace(low, high, CONSTANT_GRID_SIZE, dtype=torch.float64)

@@ -25,8 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -40,7 +38,8 @@ from tqdm import tqdm
 from pdrl.agents import ModelConfig, make_actor
 from pdrl.baselines import reference_scores, score
 from pdrl.envs import ENV_NAMES, make_env
-from pdrl.envs.base import FieldControlEnv
+from pdrl.envs.base import FieldControlEnv, check_int, check_number
+from pdrl.train.rundir import atomic_write_bytes
 
 #: Gradient-norm clip of every update (ours).
 MAX_GRAD_NORM = 1.0
@@ -99,20 +98,6 @@ def surrogate_return(env: FieldControlEnv, actor: Actor, smoothing: float) -> Te
         obs, reward = env.differentiable_step(actor(obs, descriptors), smoothing)
         total = total + reward.mean()
     return total / env.horizon
-
-
-def _check_positive_int(name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-    return value
-
-
-def _check_positive_float(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ValueError(f"{name} must be a number > 0, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
 
 
 def build_actor(
@@ -175,11 +160,11 @@ def train_bptt(
         env_constants: overrides of the env's constants (see :func:`pdrl.envs.make_env`).
         progress: show a tqdm bar with the running surrogate reward.
     """
-    iterations = _check_positive_int("iterations", iterations)
-    batch_episodes = _check_positive_int("batch_episodes", batch_episodes)
-    eval_episodes = _check_positive_int("eval_episodes", eval_episodes)
-    lr = _check_positive_float("lr", lr)
-    smoothing = _check_positive_float("smoothing", smoothing)
+    iterations = check_int("iterations", iterations)
+    batch_episodes = check_int("batch_episodes", batch_episodes)
+    eval_episodes = check_int("eval_episodes", eval_episodes)
+    lr = float(check_number("lr", lr, positive=True))
+    smoothing = float(check_number("smoothing", smoothing, positive=True))
     if seed == eval_seed:
         raise ValueError(
             f"seed must differ from eval_seed (no training on the evaluation episodes), "
@@ -210,20 +195,6 @@ def train_bptt(
         surrogate=surrogate,
         actor=actor,
     )
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -277,7 +248,8 @@ def main(argv: list[str] | None = None) -> dict:
         f"{result.iterations_per_second:.2f} iterations/s"
     )
     if args.out is not None:
-        write_json_atomic(args.out, summary)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(args.out, (json.dumps(summary, indent=2) + "\n").encode())
     return summary
 
 

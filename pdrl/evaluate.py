@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from pdrl.agents.io import load_actor
+from pdrl.agents.io import actor_from_payload
 from pdrl.baselines import ConstantAction, best_constant, proportional, score, zero_action
 from pdrl.envs import make_env
 from pdrl.envs.actuators import Layout, voronoi_layout
@@ -157,7 +157,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     except BadInput as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
-    actor = load_actor(args.run_dir / "actor.pt", device=args.device)
+    actor = actor_from_payload(payload, device=args.device)
     results = scores(env, config, actor, seed)
     layout = f"k={env.action_dim}" + (f", jitter {args.jitter}" if args.jitter else "")
     print(

@@ -144,16 +144,7 @@ def test_train_bptt_rejects_bad_arguments():
     with pytest.raises(ValueError, match="seed must differ from eval_seed"):
         train_tiny(eval_seed=0)
     with pytest.raises(ValueError, match="iterations must be an int >= 1, got 0"):
-        train_bptt(
-            "pde_model",
-            4,
-            model=TINY,
-            iterations=0,
-            batch_episodes=1,
-            lr=1e-3,
-            smoothing=0.1,
-            seed=0,
-        )
+        train_bptt("pde_model", 4, model=TINY, iterations=0, seed=0)
 
 
 def test_cli_writes_the_summary(tmp_path, capsys):

@@ -36,6 +36,11 @@ def actor_payload(
 def load_actor(path: str | os.PathLike, device: str = "cpu") -> TensorDictModule:
     """Rebuild the deterministic actor from a saved :func:`actor_payload` (no env needed)."""
     payload = torch.load(path, map_location=device, weights_only=True)
+    return actor_from_payload(payload, device)
+
+
+def actor_from_payload(payload: dict, device: str = "cpu") -> TensorDictModule:
+    """The actor of an :func:`actor_payload` already in memory, on ``device``."""
     # payloads written before the local read-out existed hold the paper's head
     model = {"local_channels": 0, **payload["model"]}
     spec = Bounded(payload["action_low"], payload["action_high"], shape=payload["action_low"].shape)
