@@ -3,12 +3,12 @@
     python benchmarks/bench_critic.py               # heat_invader k=200 and k=100, pde_model k=100
     python benchmarks/bench_critic.py --quick       # heat_invader k=200 only, fewer repeats
 
-Each setting builds the real pipeline (``build_components`` + ``DDPGUpdater``, as
-``python -m pdrl.run``) for every variant below, fills the replay with two episodes, then times
-the variants INTERLEAVED: repeat r runs ``--updates`` updates of variant 1, then of variant 2,
-..., so machine load hits every variant alike. Printed: ms per update (min and median over the
-repeats) and each variant's ratio to the paper-literal ``concat`` critic, on ``--threads``
-threads (default 1, as training uses).
+Each setting builds the real pipeline (``build_population`` + ``PopulationUpdater``, one
+member, as ``python -m pdrl.run``) for every variant below, fills the replay with two
+episodes, then times the variants INTERLEAVED: repeat r runs ``--updates`` updates of
+variant 1, then of variant 2, ..., so machine load hits every variant alike. Printed: ms per
+update (min and median over the repeats) and each variant's ratio to the paper-literal
+``concat`` critic, on ``--threads`` threads (default 1, as training uses).
 
 Variants (algo ``ddpg_ad`` unless named): ``concat`` (DDPG's flat critic, no local read-out:
 the previous default), ``field`` (field critic, no local read-out), ``field+local`` (today's
@@ -25,16 +25,12 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
+from common import collect, run_spec
 
-from pdrl.config import validate_config
-from pdrl.train.components import REPLAY_KEYS, DDPGUpdater, build_components, layout_descriptors
+from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 VARIANTS = {
     "concat": ("algo=ddpg_ad", "model.critic=concat", "algo.local_channels=0"),
     "field": ("algo=ddpg_ad", "model.critic=field", "algo.local_channels=0"),
@@ -44,19 +40,12 @@ VARIANTS = {
 SETTINGS = [("heat_invader", 200), ("heat_invader", 100), ("pde_model", 100)]
 
 
-def build_updater(env: str, k: int, overrides: tuple[str, ...]) -> DDPGUpdater:
-    """A ``DDPGUpdater`` on a replay of two random-action episodes."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=[f"env={env}", f"action_dim={k}", *overrides])
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg["logger"] = {"name": "none"}
-    spec = validate_config(cfg)
-    torch.manual_seed(0)
-    parts = build_components(spec)
-    with torch.no_grad():
-        batch = parts.env.rollout(2 * spec.horizon, parts.policy, break_when_any_done=False)
-    parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
-    upd = DDPGUpdater(parts, descriptors=layout_descriptors(batch))
+def build_updater(env: str, k: int, overrides: tuple[str, ...]) -> PopulationUpdater:
+    """The updater of a one-member population with two random-action episodes in its replay."""
+    spec = run_spec(f"env={env}", f"action_dim={k}", *overrides)
+    pop = build_population(spec)
+    collect(pop, PopulationPolicy(pop, mode="random"), 2 * spec.horizon)
+    upd = PopulationUpdater(pop)
     upd.update(8, episode=1)  # warm-up (allocator, caches)
     return upd
 

@@ -4,8 +4,9 @@
     python benchmarks/bench_train.py --quick    # k = 36 and 256 (PDE Model), 200 (Heat Invader)
 
 For each env x k x algo it builds the real pipeline from the Hydra config (the same
-``build_components`` / ``make_collector`` / ``DDPGUpdater`` as ``python -m pdrl.run``), and
-prints env-steps/s of the collector (policy + noise + env step), updates/s, the per-update
+``build_population`` / ``PopulationPolicy`` / ``PopulationUpdater`` as ``python -m pdrl.run``,
+one member), and prints env-steps/s of a rollout (policy + noise + env step), updates/s, the
+per-update
 time breakdown (replay sample, loss+backward, optimiser, target update), and the implied
 wall time of one paper-length run (200 episodes x 50 steps, one update per step, plus
 collection; evaluation and checkpoints add ~2-5 %). Times are the best of 3 repeats
@@ -22,23 +23,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
+from common import collect, run_spec
 
 from pdrl.agents import SharedInputEnsemble
-from pdrl.config import validate_config
-from pdrl.train.components import (
-    REPLAY_KEYS,
-    DDPGUpdater,
-    build_components,
-    layout_descriptors,
-    make_collector,
-)
+from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 PAPER = [("pde_model", k) for k in (36, 100, 256)] + [
     ("heat_invader", k) for k in (25, 50, 100, 200)
 ]
@@ -48,31 +39,14 @@ PHASES = ("sample", "loss_backward", "optimizer", "target_update")
 PAPER_FRAMES = 200 * 50
 
 
-def _spec(env: str, k: int, algo: str):
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=[f"env={env}", f"action_dim={k}", f"algo={algo}"])
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg["logger"] = {"name": "none"}
-    return validate_config(cfg)
-
-
 def measure(env: str, k: int, algo: str, updates: int) -> dict[str, float]:
     """Seconds per collected env step and per update (+ phases), best of 3 repeats."""
-    torch.manual_seed(0)
-    spec = _spec(env, k, algo)
-    parts = build_components(spec)
-    collector = make_collector(parts, episodes=5, random_episodes=1)
-    batches = iter(collector)
-    batch = next(batches)  # warm-up episode (random actions) fills the replay
-    parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
-    step_s = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        batch = next(batches)
-        step_s.append((time.perf_counter() - t0) / batch.numel())
-        parts.replay.extend(batch.reshape(-1).select(*REPLAY_KEYS))
-    collector.shutdown()
-    upd = DDPGUpdater(parts, descriptors=layout_descriptors(batch))
+    spec = run_spec(f"env={env}", f"action_dim={k}", f"algo={algo}")
+    pop = build_population(spec)
+    collect(pop, PopulationPolicy(pop, mode="random"), spec.horizon)  # the warm-up episode
+    explore = PopulationPolicy(pop)
+    step_s = [collect(pop, explore, spec.horizon) / spec.horizon for _ in range(3)]
+    upd = PopulationUpdater(pop)
     upd.update(16, episode=1)  # warm-up
     best: dict[str, float] | None = None
     for _ in range(3):

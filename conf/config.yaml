@@ -11,6 +11,8 @@ defaults:
 
 action_dim: 36          # k: pde_model d*d (36, 100, 256); heat_invader 25, 50, 100, 200
 seed: 0                 # seeds networks, noise, replay sampling and the training episodes
+population: 1           # train seeds seed .. seed+population-1 as one batched process; each
+                        # member writes <run dir>/seed<s>/ (population=1: the run dir itself)
 device: cpu             # cpu | cuda | cuda:N | mps
 num_threads: 1          # torch intra-op threads for this run (null = torch's default)
 plot: true              # write <run dir>/learning_curve.png after training
@@ -35,7 +37,7 @@ train:
 
 hydra:
   run:
-    dir: runs/${env.name}/k${action_dim}/${algo.name}/seed${seed}
+    dir: runs/${env.name}/k${action_dim}/${algo.name}${pdrl_seed_dir:${seed},${population}}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${env.name}/k${action_dim}/${algo.name}/seed${seed}
+    subdir: ${env.name}/k${action_dim}/${algo.name}${pdrl_seed_dir:${seed},${population}}

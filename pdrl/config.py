@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+from omegaconf import OmegaConf
 
 from pdrl.agents import ALGO_NAMES, ModelConfig
 from pdrl.agents.actors import DESCRIPTOR_FEATURES
@@ -24,7 +25,17 @@ from pdrl.agents.encoders import ENCODER_KINDS
 from pdrl.agents.exploration import NOISE_KINDS
 
 LOGGER_NAMES = ("wandb", "csv", "none")
+MAX_SEED = 2**63 - 1  # torch.manual_seed's largest seed that every member's RNG accepts
 WANDB_MODES = ("offline", "online", "disabled")
+
+
+def seed_dir(seed: int, population: int) -> str:
+    """The run dir's last part (resolver ``pdrl_seed_dir`` of ``conf/config.yaml``):
+    ``/seed<s>`` for a single run, empty for a population (its members are ``seed<s>/`` below)."""
+    return f"/seed{seed}" if int(population) == 1 else ""
+
+
+OmegaConf.register_new_resolver("pdrl_seed_dir", seed_dir, replace=True)
 
 
 class ConfigError(ValueError):
@@ -86,6 +97,12 @@ class RunSpec:
     logger: dict[str, Any] = field(default_factory=dict)
     horizon: int = 50
     plot: bool = True  # pdrl.run plots the learning curve after training
+    population: int = 1  # members (seeds seed .. seed + population - 1) trained in one process
+
+    @property
+    def seeds(self) -> list[int]:
+        """The seeds of the population's members, in order."""
+        return list(range(self.seed, self.seed + self.population))
 
 
 _MISSING = object()
@@ -310,7 +327,13 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
     """
     r = _Reader(cfg)
     action_dim = r.int("action_dim", low=1)
+    population = r.int("population", low=1, default=1)
     seed = r.int("seed", low=0)
+    if seed + population - 1 > MAX_SEED:
+        raise ConfigError(
+            f"seed={seed!r} is invalid with population={population}: the seeds seed .. "
+            f"seed + population - 1 must be integers in [0, {MAX_SEED}]"
+        )
     device = check_device(r.raw("device"))
     threads = r.raw("num_threads", default=None)
     if threads is not None:
@@ -363,4 +386,5 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         logger=logger,
         horizon=horizon,
         plot=plot,
+        population=population,
     )

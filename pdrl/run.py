@@ -2,7 +2,10 @@
 
 Composes the Hydra config, validates it (:mod:`pdrl.config`), trains into the Hydra job dir
 (``runs/<env>/k<action_dim>/<algo>/seed<seed>``: rerunning the same command resumes or, for a
-finished run, says so), then plots the run's learning curve (unless ``plot=false``). Exit
+finished run, says so), then plots the run's learning curve (unless ``plot=false``).
+``population=N`` trains the seeds ``seed .. seed+N-1`` in one process, each into
+``runs/<env>/k<action_dim>/<algo>/seed<s>/`` (see :mod:`pdrl.train.trainer`), and plots their
+mean. Exit
 status (single run): 0 done, 1 diverged, 2 bad config or unwritable run folder (at start-up,
 including Hydra's own composition and run-dir creation, or mid-run, e.g. disk full), 143
 stopped by SIGTERM (resumable). Every exit-2 failure prints one ``error: ...`` line on stderr
@@ -33,11 +36,15 @@ EXIT_BAD_INPUT = 2
 BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError)
 
 
-def _plot(run_dir: Path) -> None:
-    from pdrl.analysis.plot import plot_run
+def _plot(run_dir: Path, population: int) -> None:
+    """A single run's learning curve; a population's mean +- s.e. curve and summary table."""
+    from pdrl.analysis.plot import plot_run, plot_sweep
 
     try:
-        print(f"plot: {plot_run(run_dir)}")
+        if population == 1:
+            print(f"plot: {plot_run(run_dir)}")
+        else:
+            print(f"figures: {run_dir / 'figures'} ({len(plot_sweep(run_dir))} files)")
     except ValueError as err:  # RunLoadError: nothing to plot yet
         print(f"no plot: {err}")
 
@@ -70,7 +77,7 @@ def main(cfg: DictConfig) -> None:
         sys.exit(EXIT_BAD_INPUT)
     print(f"run folder: {run_dir}")
     if spec.plot:
-        _plot(run_dir)
+        _plot(run_dir, spec.population)
     if result.exit_code and not multirun:
         sys.exit(result.exit_code)
 

@@ -4,7 +4,7 @@ from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
 from pdrl.agents.critic import CRITIC_KINDS, ConcatCritic, FieldCritic
 from pdrl.agents.encoders import CNNEncoder, MLPEncoder, make_encoder
 from pdrl.agents.ensemble import SharedInputEnsemble
-from pdrl.agents.exploration import NoiseConfig, make_exploration, noise_sigma
+from pdrl.agents.exploration import NoiseConfig, PopulationNoise
 from pdrl.agents.factory import ALGO_NAMES, ModelConfig, action_bounds, make_actor, make_critic
 
 __all__ = [
@@ -18,12 +18,11 @@ __all__ = [
     "MLPEncoder",
     "ModelConfig",
     "NoiseConfig",
+    "PopulationNoise",
     "SeparateActor",
     "SharedInputEnsemble",
     "action_bounds",
     "make_actor",
     "make_critic",
     "make_encoder",
-    "make_exploration",
-    "noise_sigma",
 ]

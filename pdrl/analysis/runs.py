@@ -457,7 +457,8 @@ def expected_grid(root: str | os.PathLike) -> list[tuple[str, int, str, int]]:
 
 
 def sweep_grid(cfg: dict) -> list[tuple[str, int, str, int]]:
-    """The sorted (env, action_dim, algo, seed) grid of a multirun config (with its ``hydra``).
+    """The sorted (env, action_dim, algo, seed) grid of a multirun config (with its ``hydra``);
+    a job with ``population=P`` and ``seed=s`` stands for the seeds ``s .. s + P - 1``.
 
     Values come from ``hydra.sweeper.params`` overridden by the command-line task overrides
     (as Hydra's basic sweeper does); unswept keys take the resolved config's values. Group
@@ -476,6 +477,7 @@ def sweep_grid(cfg: dict) -> list[tuple[str, int, str, int]]:
     except (KeyError, TypeError, AttributeError, RunLoadError):
         return []
     values: dict[str, list[str]] = {k: [str(v)] for k, v in fixed.items()}
+    values["population"] = [str(cfg.get("population", 1))]  # members seed .. seed + P - 1
     try:
         for override in OverridesParser.create().parse_overrides(lines):
             key = override.get_key_element().lstrip("+~")
@@ -484,8 +486,11 @@ def sweep_grid(cfg: dict) -> list[tuple[str, int, str, int]]:
             elif key in values:
                 values[key] = [str(override.value())]
         grid = {
-            (e, int(k), a, int(s))
-            for e, k, a, s in itertools.product(*(values[key] for key in GRID_KEYS))
+            (e, int(k), a, int(s) + member)
+            for e, k, a, s, p in itertools.product(
+                *(values[key] for key in (*GRID_KEYS, "population"))
+            )
+            for member in range(int(p))
         }
     except (HydraException, ValueError):
         return []

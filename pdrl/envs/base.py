@@ -19,6 +19,9 @@ Randomness. Every random quantity of an episode is drawn at its reset from the e
 ``set_seed`` makes rollouts bitwise reproducible. ``set_episode_period(n)`` makes env ``i`` draw
 env ``i % n``'s episodes, so one batch of ``m * n`` envs runs ``m`` copies of the same ``n``
 episodes (to compare ``m`` controllers on the same episodes in one batched rollout).
+``set_group_seeds([s_0, ..., s_{m-1}])`` splits the batch into ``m`` equal groups of ``g`` envs:
+group ``j`` behaves exactly like a ``g``-env batch under ``set_seed(s_j)`` (a seed population:
+``m`` independent experiments in one batched env).
 
 Differentiable rollouts. :meth:`FieldControlEnv.differentiable_step` advances the state with
 autograd intact (the solver's differentiable path) and returns a smooth surrogate reward, for
@@ -284,6 +287,24 @@ class FieldControlEnv(EnvBase):
         if isinstance(seed, bool) or not isinstance(seed, int):
             raise ValueError(f"seed must be an int or None, got {seed!r}")
         self._seed = seed
+        self._group_seeds = [seed]
+        self._episodes = [0] * self.num_envs
+
+    def set_group_seeds(self, seeds: list[int]) -> None:
+        """Seed ``len(seeds)`` equal groups of envs separately (see the module docstring):
+        env ``i`` draws its episodes as env ``i % g`` of a ``g``-env batch seeded with
+        ``seeds[i // g]``, ``g = num_envs // len(seeds)``. Episode counters restart at 0."""
+        seeds = list(seeds)
+        if not seeds or self.num_envs % len(seeds):
+            raise ValueError(
+                f"seeds must be a non-empty list whose length divides num_envs={self.num_envs}, "
+                f"got {len(seeds)} seeds"
+            )
+        for s in seeds:
+            if isinstance(s, bool) or not isinstance(s, int):
+                raise ValueError(f"every seed must be an int, got {s!r}")
+        self._seed = seeds[0]
+        self._group_seeds = seeds
         self._episodes = [0] * self.num_envs
 
     def set_episode_period(self, period: int) -> None:
@@ -298,10 +319,12 @@ class FieldControlEnv(EnvBase):
         """``(len(idx), EPISODE_DRAWS)`` float32 uniforms in [0, 1) on ``self.device``; one fresh
         episode for each listed env (its episode counter advances)."""
         generator, episodes, offset = self._generator, self._episodes, self._first_env_index
-        period = self._episode_period
+        period, seeds = self._episode_period, self._group_seeds
+        group = self.num_envs // len(seeds)
         rows = []
         for i in idx:
-            generator.manual_seed(episode_seed(self._seed, offset + i % period, episodes[i]))
+            seed, index = seeds[i // group], i % group
+            generator.manual_seed(episode_seed(seed, offset + index % period, episodes[i]))
             episodes[i] += 1
             rows.append(torch.rand(self.EPISODE_DRAWS, generator=generator, dtype=torch.float64))
         return torch.stack(rows).to(self.device, torch.float32)

@@ -1,4 +1,4 @@
-"""The training pipeline: TorchRL collector -> replay -> DDPG loss -> target update, resumable."""
+"""The training pipeline: a seed population (one member = one run) of DDPG agents, resumable."""
 
 from pdrl.train.trainer import EXIT_FAILED, EXIT_INTERRUPTED, Trainer, TrainResult, episode_seed
 

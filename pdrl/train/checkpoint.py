@@ -2,9 +2,9 @@
 
 ``save_checkpoint`` writes ``checkpoint.pt.tmp`` (fsynced), moves the current
 ``checkpoint.pt`` to ``checkpoint.prev.pt`` and renames the temp file into place, so at every
-instant at least one complete checkpoint exists. ``load_checkpoint`` returns the newest one
-that loads and carries every required key; a corrupt or partial file is reported and
-skipped in favour of the previous one.
+instant at least one complete checkpoint exists. ``load_checkpoints`` returns the generations
+that load and carry every required key, newest first; a corrupt or partial file is reported
+and skipped.
 
 The replay buffer is journaled as one file per episode (``replay/000042.pt``: that episode's
 transitions), written before the checkpoint that counts it; a checkpoint stores how many
@@ -24,18 +24,21 @@ from tensordict import TensorDict, TensorDictBase
 
 from pdrl.train.rundir import RunFolder, atomic_torch_save
 
-FORMAT = 1
+FORMAT = 2  # 2: one population member per folder (networks, targets, Adam slices, its RNG)
 REQUIRED_KEYS = (
     "format",
     "episode",
     "env_steps",
     "updates",
     "wall_time_s",
-    "loss",
+    "actor",
+    "critic",
+    "target_actor",
+    "target_critic",
     "actor_optim",
     "critic_optim",
-    "exploration",
-    "torch_rng",
+    "noise",
+    "generator",
     "replay_chunks",
 )
 
@@ -73,13 +76,14 @@ def _try_load(path: Path) -> dict[str, Any] | None:
     return state
 
 
-def load_checkpoint(folder: RunFolder) -> tuple[dict[str, Any] | None, Path | None]:
-    """The newest loadable checkpoint (``checkpoint.pt``, else ``.prev``) and its path."""
+def load_checkpoints(folder: RunFolder) -> list[tuple[dict[str, Any], Path]]:
+    """Every loadable checkpoint generation, newest first (``checkpoint.pt``, ``.prev``)."""
+    found = []
     for path in (folder.checkpoint, folder.checkpoint_prev):
         state = _try_load(path)
         if state is not None:
-            return state, path
-    return None, None
+            found.append((state, path))
+    return found
 
 
 class ReplayJournal:

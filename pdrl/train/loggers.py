@@ -1,7 +1,7 @@
 """Scalar loggers for dashboards: wandb (offline by default), TorchRL CSV, or none.
 
 ``metrics.csv`` in the run folder is the record of a run and is written whatever the logger;
-the logger only mirrors it (plus losses, Q values and throughput) to a dashboard. A logger
+the logger only mirrors it (plus losses and throughput) to a dashboard. A logger
 never stops training: if wandb fails to start, or raises later (network lost), a warning is
 printed and logging continues to CSV files under ``<run dir>/logs``.
 """
@@ -97,6 +97,7 @@ def make_logger(
             tags=list(logger_cfg.get("tags") or []),
             mode=mode,
             config=config,
+            reinit="create_new",  # a population logs one wandb run per member, in one process
         )
     except Exception as err:  # noqa: BLE001 - wandb import/init/network failures
         warnings.warn(

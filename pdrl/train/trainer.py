@@ -1,27 +1,39 @@
-"""The training loop of Algorithm 1 (DDPG, with or without action descriptors), resumable.
+"""The training loop of Algorithm 1 (DDPG, with or without action descriptors) for a seed
+population, resumable. A single run is a population of one.
 
-One iteration = one episode of ``horizon`` steps in each of ``num_envs`` envs (one
-``Collector`` batch), then ``round(updates_per_step * frames)`` gradient updates, an optional
-deterministic evaluation, one ``metrics.csv`` row, and a checkpoint every
-``checkpoint_every`` episodes.
+One iteration = one episode of ``horizon`` steps in each of every member's ``num_envs`` envs
+(one batched rollout), then ``round(updates_per_step * frames)`` gradient updates per member,
+an optional deterministic evaluation, one ``metrics.csv`` row per member, and a checkpoint per
+member every ``checkpoint_every`` episodes.
 
-Reproducibility and resume. Training episode ``n`` re-seeds the env with
-``episode_seed(seed, n)`` before its reset, so its initial condition and disturbance depend on
-``(seed, n)`` only; every other random draw (network init, exploration noise, warm-up random
-actions, replay sampling) comes from torch's global RNG, seeded with ``seed`` at start and
-saved in each checkpoint. A checkpoint holds the networks, target networks, both Adam
-states, the noise schedule, the RNG state, the counters and the number of replay chunks; the
-replay itself is journaled per episode (:class:`~pdrl.train.checkpoint.ReplayJournal`). A
-restarted run therefore continues bit for bit as if never stopped (CPU), whatever the
-checkpoint interval: episodes after the last checkpoint are simply recomputed, and
-``metrics.csv`` is first cut back to the checkpointed episode (no duplicates, no gaps).
-The evaluation and its credit-assignment diagnostic (:mod:`pdrl.train.diagnostics`) draw no
-random numbers, and the reference controllers of ``references.json`` are scored before the
-global RNG is seeded, so neither changes the training curve.
-On CUDA the same holds only up to floating-point non-determinism (cuBLAS/cuDNN reduction
-order, atomics): same-seed runs start identically and then drift apart at round-off level, so
-curves agree statistically, not bit for bit. Changing ``num_threads`` between a run and its
-resume can do the same on CPU.
+Run folders. ``population=1``: the run dir is the member's folder. ``population=N``: member
+``s`` writes ``<run dir>/seed<s>/``, the folder the single run ``seed=s`` would write, with the
+same contents (``config.yaml`` with its own seed, ``metrics.csv``, ``status.json``,
+checkpoints, ``actor.pt``, ``references.json``), so analysis, plots and wandb (one run per
+member) see ``N`` ordinary runs.
+
+Reproducibility and resume. Member ``s`` is the experiment ``seed=s`` (see
+:mod:`pdrl.train.components`): training episode ``n`` re-seeds its envs with
+``episode_seed(s, n)`` before its reset, its networks are initialised from the global RNG
+seeded with ``s``, and every other draw comes from its own generator, whose state is saved in
+its checkpoint with its networks, target networks, its slice of both Adam states, the noise
+schedule, the counters and the number of replay chunks; the replay itself is journaled per
+episode in its folder (:class:`~pdrl.train.checkpoint.ReplayJournal`). A restarted run resumes
+every live member from the newest episode that all of them have checkpointed (each folder
+keeps two generations) and continues as if never stopped: on CPU the same metrics, bit for
+bit, except the ``wall_time_s`` column, whatever the checkpoint interval. Episodes after that
+checkpoint are recomputed, and each ``metrics.csv`` is first cut back to it (no duplicates, no
+gaps). The evaluation and its credit-assignment diagnostic (:mod:`pdrl.train.diagnostics`) draw
+no random numbers, and the reference controllers of ``references.json`` are scored before any
+member is seeded, so neither changes a training curve. On CUDA the same holds only up to
+floating-point non-determinism (cuBLAS/cuDNN reduction order, atomics). Changing
+``num_threads`` between a run and its resume can do the same on CPU.
+
+Failure. A member that diverges is marked failed in its folder (status ``failed``, the
+message naming what went non-finite and where) and stops; the others go on. A diverged member
+stays failed when the population is rerun (it would diverge again), and a member that
+completed stays complete; a crashed one (another exception: status message ``crashed: ...``)
+is resumed with the others.
 """
 
 from __future__ import annotations
@@ -39,34 +51,33 @@ import numpy as np
 import torch
 import yaml
 from tensordict import TensorDictBase
-from torchrl.collectors import Collector
 from tqdm.auto import tqdm
 
 from pdrl import baselines
-from pdrl.agents import noise_sigma
 from pdrl.agents.io import actor_payload
 from pdrl.config import ConfigError, RunSpec
-from pdrl.train.checkpoint import FORMAT, ReplayJournal, load_checkpoint, save_checkpoint
+from pdrl.train.checkpoint import FORMAT, ReplayJournal, load_checkpoints, save_checkpoint
 from pdrl.train.components import (
     REPLAY_KEYS,
-    Components,
-    DDPGUpdater,
-    build_components,
-    layout_descriptors,
-    make_collector,
+    Population,
+    PopulationPolicy,
+    PopulationUpdater,
+    build_population,
 )
 from pdrl.train.diagnostics import DIAGNOSTIC_COLUMNS, credit_diagnostics
-from pdrl.train.evaluate import evaluate
 from pdrl.train.guards import Divergence, StopFlag, check_batch
-from pdrl.train.loggers import make_logger
+from pdrl.train.loggers import ScalarLogger, make_logger
 from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
-RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads", "plot")
+RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads", "plot", "population")
 REFERENCES_FILE = "references.json"
 """Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
 EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
+CRASHED = "crashed: "
+"""Start of the status message of a run stopped by an exception other than a divergence (a
+full disk, a bug): unlike a diverged member, a crashed one is resumed by a rerun."""
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -77,7 +88,8 @@ def episode_seed(seed: int, episode: int) -> int:
 
 @dataclass(frozen=True)
 class TrainResult:
-    """How a call to :meth:`Trainer.run` ended (``state``: completed | failed | interrupted)."""
+    """How a call to :meth:`Trainer.run` ended (``state``: completed | failed | interrupted;
+    ``failed`` when any member failed). ``episodes``: the episodes done by the live members."""
 
     run_dir: Path
     state: str
@@ -85,6 +97,23 @@ class TrainResult:
     total_episodes: int
     message: str
     exit_code: int
+
+
+@dataclass
+class Member:
+    """One member of the population: its seed, folder, config and dashboard logger."""
+
+    seed: int
+    folder: RunFolder
+    config: dict[str, Any]
+    logger: ScalarLogger | None = None
+    done: int = 0  # episodes in its metrics.csv
+    previously_failed: str | None = None  # why it diverged (in an earlier session or this one)
+    completed: bool = False  # finished in an earlier session (a kill came before the others)
+
+    @property
+    def trains(self) -> bool:
+        return self.previously_failed is None and not self.completed
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -107,267 +136,388 @@ def _free(key: str) -> bool:
     return any(key == f or key.startswith(f + ".") for f in RESUME_FREE_KEYS)
 
 
-class Trainer:
-    """Train ``spec`` into ``run_dir`` (resuming if it holds a checkpoint of the same config).
+def member_config(config: dict[str, Any], seed: int, population: int) -> dict[str, Any]:
+    """The ``config.yaml`` of member ``seed``: the run's config with its own seed (and
+    ``population`` kept, so the folder says how it was trained)."""
+    return {**config, "seed": seed, "population": population}
 
-    ``config`` is the resolved config as a plain dict: it is written to ``config.yaml`` and
-    attached to the wandb run. :meth:`run` never raises for a divergence (it returns a
-    ``failed`` result and marks the folder); other exceptions mark the folder failed and
-    propagate.
+
+def _optim_slice(optim: torch.optim.Optimizer, module: torch.nn.Module) -> list[dict]:
+    """The Adam state of ``module``'s parameters (in order), as CPU-free copies."""
+    return [{k: v.detach().clone() for k, v in optim.state[p].items()} for p in module.parameters()]
+
+
+def _load_optim_slice(optim: torch.optim.Optimizer, module: torch.nn.Module, state: list) -> None:
+    params = list(module.parameters())
+    if len(state) != len(params):
+        raise ValueError(
+            f"optimiser state for {len(state)} parameters, the module has {len(params)}"
+        )
+    for p, entry in zip(params, state, strict=True):
+        if entry:
+            optim.state[p] = {k: v.to(p.device).clone() for k, v in entry.items()}
+
+
+class Trainer:
+    """Train ``spec`` (``spec.population`` members) into ``run_dir``, resuming any member
+    folder that holds a checkpoint of the same config.
+
+    ``config`` is the resolved config as a plain dict: each member's copy (its own seed) is
+    written to its ``config.yaml`` and attached to its wandb run. :meth:`run` never raises for
+    a divergence (it returns a ``failed`` result and marks the member's folder); other
+    exceptions mark every live member's folder failed and propagate.
     """
 
     def __init__(self, spec: RunSpec, run_dir: str | Path, config: dict[str, Any]) -> None:
         self.spec = spec
-        self.folder = RunFolder(run_dir)
-        self.config = config
-        self.parts: Components | None = None
+        self.root = Path(run_dir)
+        single = spec.population == 1
+        self.members = [
+            Member(
+                seed,
+                RunFolder(self.root if single else self.root / f"seed{seed}"),
+                member_config(config, seed, spec.population),
+            )
+            for seed in spec.seeds
+        ]
+        self.pop: Population | None = None
 
     # ---------------------------------------------------------------- preflight
-    def _check_resume_config(self) -> None:
+    def _check_resume_config(self, member: Member) -> None:
+        folder = member.folder
         try:
-            saved = yaml.safe_load(self.folder.config.read_text()) or {}
+            saved = yaml.safe_load(folder.config.read_text()) or {}
         except (OSError, yaml.YAMLError):
             return
-        old, new = _flatten(saved), _flatten(self.config)
+        old, new = _flatten(saved), _flatten(member.config)
         diff = sorted(k for k in set(old) | set(new) if not _free(k) and old.get(k) != new.get(k))
         if diff:
             shown = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:6])
             raise ConfigError(
-                f"run folder {self.folder.root} holds a run with a different config ({shown}); "
+                f"run folder {folder.root} holds a run with a different config ({shown}); "
                 "resuming would mix two experiments. Use another run dir (hydra.run.dir=...) "
                 "or delete that folder"
             )
 
     # ---------------------------------------------------------------- state
-    def _checkpoint_state(self, episode: int, steps: int, wall: float, upd: DDPGUpdater) -> dict:
-        p = self.parts
+    def _checkpoint_state(self, i: int, episode: int, steps: int, wall: float, upd) -> dict:
+        p = self.pop
         return {
             "format": FORMAT,
             "episode": episode,
             "env_steps": steps,
             "updates": upd.updates,
             "wall_time_s": wall,
-            "loss": p.loss.state_dict(),
-            "actor_optim": p.actor_optim.state_dict(),
-            "critic_optim": p.critic_optim.state_dict(),
-            "exploration": p.exploration.state_dict(),
-            "torch_rng": torch.get_rng_state(),
-            "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+            "actor": p.actors[i].module.state_dict(),
+            "critic": p.critics[i].module.state_dict(),
+            "target_actor": p.target_actors[i].state_dict(),
+            "target_critic": p.target_critics[i].state_dict(),
+            "actor_optim": _optim_slice(p.actor_optim, p.actors[i]),
+            "critic_optim": _optim_slice(p.critic_optim, p.critics[i]),
+            "noise": p.noise.state_dict(),
+            "generator": p.generators[i].get_state(),
             "replay_chunks": episode,
         }
 
-    def _restore(self, state: dict, upd: DDPGUpdater, journal: ReplayJournal | None) -> None:
-        """Load ``state`` into the live objects; ``journal=None`` skips the replay (not needed
-        when no episode is left to train)."""
-        p = self.parts
-        p.loss.load_state_dict(state["loss"])
-        p.actor_optim.load_state_dict(state["actor_optim"])
-        p.critic_optim.load_state_dict(state["critic_optim"])
-        p.exploration.load_state_dict(state["exploration"])
-        for chunk in journal.read(state["replay_chunks"]) if journal else ():
-            p.replay.extend(chunk.to(self.spec.device))
-        upd.updates = state["updates"]
-        torch.set_rng_state(state["torch_rng"])
-        if state.get("cuda_rng") and torch.cuda.is_available():
-            torch.cuda.set_rng_state_all(state["cuda_rng"])
+    def _restore_member(self, i: int, state: dict) -> None:
+        p = self.pop
+        p.actors[i].module.load_state_dict(state["actor"])
+        p.critics[i].module.load_state_dict(state["critic"])
+        p.target_actors[i].load_state_dict(state["target_actor"])
+        p.target_critics[i].load_state_dict(state["target_critic"])
+        _load_optim_slice(p.actor_optim, p.actors[i], state["actor_optim"])
+        _load_optim_slice(p.critic_optim, p.critics[i], state["critic_optim"])
+        p.generators[i].set_state(state["generator"])
 
-    def _mark_failed(self, message: str) -> None:
+    def _resume_point(self, live: list[Member]) -> tuple[int, dict[int, tuple[dict, Path]]]:
+        """The newest episode that every live member has a checkpoint of (0: none), and those
+        checkpoints (state, file) by member seed. A member killed between two members'
+        checkpoint writes falls back to its previous generation, which is that episode."""
+        found = {
+            m.seed: {s["episode"]: (s, path) for s, path in load_checkpoints(m.folder)}
+            for m in live
+        }
+        common = set.intersection(*(set(v) for v in found.values())) if found else set()
+        if not common:
+            return 0, {}
+        start = max(common)
+        return start, {seed: states[start] for seed, states in found.items()}
+
+    def _mark_failed(self, member: Member, message: str) -> None:
         """Set ``status.json`` to failed; if even that write fails (disk full), say so on stderr."""
         try:
-            self.folder.write_status("failed", self._done, self.spec.train.episodes, message)
+            member.folder.write_status("failed", member.done, self.spec.train.episodes, message)
         except OSError as err:
             print(
-                f"could not mark the run failed in {self.folder.status} ({err}); "
+                f"could not mark the run failed in {member.folder.status} ({err}); "
                 "it still says 'running'",
                 file=sys.stderr,
             )
 
+    def _live(self) -> list[tuple[int, Member]]:
+        return [(i, m) for i, m in enumerate(self.members) if self.pop.alive[i]]
+
     # ---------------------------------------------------------------- main loop
     def run(self) -> TrainResult:
-        spec, folder = self.spec, self.folder
-        total = spec.train.episodes
-        folder.check_writable()
-        if folder.config.exists():
-            self._check_resume_config()
-        status = folder.read_status()
-        if status and status.get("state") == "completed" and status.get("episode") == total:
-            msg = f"run {folder.root} is already complete ({total}/{total} episodes)"
+        spec, total = self.spec, self.spec.train.episodes
+        for m in self.members:
+            m.folder.check_writable()
+            if m.folder.config.exists():
+                self._check_resume_config(m)
+        statuses = [m.folder.read_status() or {} for m in self.members]
+        if all(s.get("state") == "completed" and s.get("episode") == total for s in statuses):
+            where = self.members[0].folder.root if len(self.members) == 1 else self.root
+            msg = f"run {where} is already complete ({total}/{total} episodes)"
             print(msg)
-            ReplayJournal(folder).remove()  # in case a kill came between status and cleanup
-            return TrainResult(folder.root, "completed", total, total, msg, 0)
-        atomic_write_bytes(folder.config, yaml.safe_dump(self.config, sort_keys=False).encode())
+            for m in self.members:  # in case a kill came between status and cleanup
+                ReplayJournal(m.folder).remove()
+            return TrainResult(where, "completed", total, total, msg, 0)
+        for m, s in zip(self.members, statuses, strict=True):
+            message = s.get("message") or ""
+            if s.get("state") == "completed" and s.get("episode") == total:
+                m.completed = True
+            elif s.get("state") == "failed" and not message.startswith(CRASHED):
+                m.previously_failed = message or "failed"  # it diverged: it would again
+                m.done = int(s.get("episode") or 0)
+        live = [m for m in self.members if m.trains]
+        if not live:
+            msg = "every member failed earlier: " + "; ".join(
+                f"{m.folder.root}: {m.previously_failed}"
+                for m in self.members
+                if m.previously_failed
+            )
+            print(msg)
+            return TrainResult(self.root, "failed", 0, total, msg, EXIT_FAILED)
+        for m in live:
+            atomic_write_bytes(m.folder.config, yaml.safe_dump(m.config, sort_keys=False).encode())
 
-        state, path = load_checkpoint(folder)
-        start = state["episode"] if state else 0
-        references = None
-        if state is None or not (folder.root / REFERENCES_FILE).exists():
-            references = self.write_references()  # before seeding: draws leave no trace
-        torch.manual_seed(spec.seed)
-        self.parts = p = build_components(spec)
-        upd = DDPGUpdater(p)
-        journal = ReplayJournal(folder)
-        warm_left = max(0, spec.algo.warmup_episodes - start)
-        collector = make_collector(p, total - start, warm_left) if start < total else None
-        if state:
-            self._restore(state, upd, journal if start < total else None)
-            folder.truncate_metrics(start)
-            steps, wall0 = state["env_steps"], state["wall_time_s"]
-            note = f"resumed from {path.name} at episode {start}"
-        else:
-            journal.prune(0)
-            folder.metrics.unlink(missing_ok=True)
-            steps, wall0 = 0, 0.0
-            note = "started"
-        exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{spec.seed}"
-        logger = make_logger(spec.logger, folder.root, exp_name, self.config)
-        folder.write_status("running", start, total, note)
-        if references and not start:  # once, before episode 1 (wandb steps only go forward)
-            logger.log({f"reference/{k}": v for k, v in references.items()}, step=0)
-        self._done = start
+        start, found = self._resume_point(live)
+        states = {seed: state for seed, (state, _) in found.items()}
+        need_refs = [
+            m for m in live if start == 0 or not (m.folder.root / REFERENCES_FILE).exists()
+        ]
+        references = self.write_references(need_refs) if need_refs else None
+        self.pop = p = build_population(spec)
+        upd = PopulationUpdater(p)
+        for i, m in enumerate(self.members):
+            if m.previously_failed is not None:
+                p.fail(i, m.previously_failed)
+            elif m.completed:
+                p.alive[i] = False  # done: trained no further, its folder left as it is
+        journals = [ReplayJournal(m.folder) for m in self.members]
         if start:
-            print(f"{folder.root}: {note}")
+            self._restore(start, states, upd, journals if start < total else None)
+            note = f"resumed from {found[live[0].seed][1].name} at episode {start}"
+        else:
+            for m, journal in zip(self.members, journals, strict=True):
+                if m.trains:
+                    journal.prune(0)
+                    m.folder.metrics.unlink(missing_ok=True)
+            note = "started"
+        steps = states[live[0].seed]["env_steps"] if start else 0
+        wall0 = states[live[0].seed]["wall_time_s"] if start else 0.0
+        for _, m in self._live():
+            exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{m.seed}"
+            m.logger = make_logger(spec.logger, m.folder.root, exp_name, m.config)
+            m.folder.write_status("running", start, total, note)
+            if references and not start:  # once, before episode 1 (wandb steps only go forward)
+                m.logger.log({f"reference/{k}": v for k, v in references.items()}, step=0)
+            m.done = start
+        if start:
+            print(f"{self.root}: {note}")
         try:
-            result = self._loop(collector, upd, journal, logger, start, steps, wall0)
-        except Divergence as err:
-            self._mark_failed(str(err))
-            print(f"run failed: {err}")
-            result = TrainResult(folder.root, "failed", self._done, total, str(err), EXIT_FAILED)
+            result = self._loop(upd, journals, start, steps, wall0)
         except KeyboardInterrupt:
-            folder.write_status("running", self._done, total, "interrupted; rerun to resume")
+            for _, m in self._live():
+                m.folder.write_status("running", m.done, total, "interrupted; rerun to resume")
             raise
         except Exception as err:
-            self._mark_failed(f"crashed: {type(err).__name__}: {err}")
+            for _, m in self._live():
+                self._mark_failed(m, f"{CRASHED}{type(err).__name__}: {err}")
             raise
         finally:
-            logger.close()
-            if collector is not None:
-                collector.shutdown()
+            for m in self.members:
+                if m.logger is not None:
+                    m.logger.close()
         return result
 
-    def _loop(
-        self,
-        collector: Collector | None,
-        upd: DDPGUpdater,
-        journal: ReplayJournal,
-        logger,
-        start: int,
-        steps: int,
-        wall0: float,
-    ) -> TrainResult:
-        spec, folder, p = self.spec, self.folder, self.parts
+    def _restore(self, start: int, states: dict[int, dict], upd, journals) -> None:
+        """Load every live member's checkpoint of episode ``start`` and, unless ``journals`` is
+        ``None`` (nothing left to train), the replay (a failed member's slots are zeros)."""
+        p = self.pop
+        live = self._live()
+        for i, m in live:
+            self._restore_member(i, states[m.seed])
+            m.folder.truncate_metrics(start)
+        first = states[live[0][1].seed]
+        p.noise.load_state_dict(first["noise"])
+        upd.updates = first["updates"]
+        if journals is None:
+            return
+        chunks = {i: journals[i].read(start) for i, _ in live}
+        template = next(iter(chunks.values()))
+        for e in range(start):
+            per_member = [
+                chunks[i][e] if i in chunks else template[e].apply(torch.zeros_like)
+                for i in range(p.size)
+            ]
+            p.replay.extend(
+                {key: torch.stack([c.get(key) for c in per_member]) for key in REPLAY_KEYS}
+            )
+
+    def _loop(self, upd: PopulationUpdater, journals, start: int, steps: int, wall0: float):
+        spec, p = self.spec, self.pop
         total, frames = spec.train.episodes, p.frames_per_episode
         n_updates = max(1, round(spec.algo.updates_per_step * frames))
         session = time.perf_counter()
+        policy = PopulationPolicy(p)
         bar = tqdm(
             total=total,
             initial=start,
-            desc=folder.root.name,
+            desc=self.root.name,
             unit="ep",
             disable=not spec.train.progress,
             dynamic_ncols=True,
         )
-        iterator = iter(collector) if collector is not None else iter(())
         with StopFlag() as stop, bar:
             for n in range(start + 1, total + 1):
                 t0 = time.perf_counter()
-                batch = self._collect(iterator, n)
+                batch = self._collect(policy, n)
                 t_collect = time.perf_counter() - t0
-                self._store(batch, n, journal, upd)
-                steps += batch.numel()
+                self._store(batch, n, journals)
+                steps += frames
                 learn = n > spec.algo.warmup_episodes
-                sigma = noise_sigma(p.exploration) if learn else None
+                sigma = p.noise.sigma if learn else None
                 t1 = time.perf_counter()
-                critic_loss, actor_loss = self._learn(upd, n, n_updates) if learn else (None, None)
+                losses = upd.update(n_updates, n) if learn else ([None] * p.size,) * 2
                 t_update = time.perf_counter() - t1
-                row = {
-                    "episode": n,
-                    "env_steps": steps,
-                    "mean_reward": float(batch.get(("next", "reward")).mean()),
-                    **self._maybe_evaluate(n),
-                    "critic_loss": critic_loss,
-                    "actor_loss": actor_loss,
-                    "noise_sigma": sigma,
-                    "wall_time_s": wall0 + time.perf_counter() - session,
-                }
-                folder.append_metrics(row)
-                self._done = n
-                scalars = {k: v for k, v in row.items() if _loggable(v) and k != "episode"}
-                scalars["env_steps_per_s"] = frames / max(t_collect, 1e-9)
-                if learn:
-                    scalars["updates_per_s"] = n_updates / max(t_update, 1e-9)
-                logger.log(scalars, step=n)
-                bar.set_postfix(mean_reward=f"{row['mean_reward']:.4g}", refresh=False)
+                evals = self._maybe_evaluate(n)
+                self._record_failures()
+                if not any(p.alive):
+                    break
+                rewards = batch.get(("next", "reward")).reshape(p.size, -1).mean(1).tolist()
+                wall = wall0 + time.perf_counter() - session
+                for i, m in self._live():
+                    row = {
+                        "episode": n,
+                        "env_steps": steps,
+                        "mean_reward": rewards[i],
+                        **evals[i],
+                        "critic_loss": losses[0][i],
+                        "actor_loss": losses[1][i],
+                        "noise_sigma": sigma,
+                        "wall_time_s": wall,
+                    }
+                    m.folder.append_metrics(row)
+                    m.done = n
+                    scalars = {k: v for k, v in row.items() if _loggable(v) and k != "episode"}
+                    scalars["env_steps_per_s"] = frames * p.size / max(t_collect, 1e-9)
+                    if learn:
+                        scalars["updates_per_s"] = n_updates * p.size / max(t_update, 1e-9)
+                    m.logger.log(scalars, step=n)
+                bar.set_postfix(mean_reward=f"{np.mean(rewards):.4g}", refresh=False)
                 bar.update(1)
                 if n % spec.train.checkpoint_every == 0 or n == total or stop.requested:
-                    state = self._checkpoint_state(n, steps, row["wall_time_s"], upd)
-                    save_checkpoint(folder, state)
+                    for i, m in self._live():
+                        save_checkpoint(m.folder, self._checkpoint_state(i, n, steps, wall, upd))
                 if stop.requested and n < total:
                     msg = f"stopped by {stop.name} after episode {n}; rerun the command to resume"
-                    folder.write_status("running", n, total, msg)
+                    for _, m in self._live():
+                        m.folder.write_status("running", n, total, msg)
                     print(msg)
-                    return TrainResult(folder.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
-                folder.write_status("running", n, total, "")
+                    return TrainResult(self.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
+                for _, m in self._live():
+                    m.folder.write_status("running", n, total, "")
         return self._finish(total)
 
     # ---------------------------------------------------------------- one episode
-    def _collect(self, iterator, n: int) -> TensorDictBase:
-        """Episode ``n`` from the collector (env re-seeded first), checked for non-finites."""
-        p = self.parts
-        p.action_check.start_episode(n)
-        p.env.set_seed(episode_seed(self.spec.seed, n))
+    def _collect(self, policy: PopulationPolicy, n: int) -> TensorDictBase:
+        """Episode ``n`` of every member (envs re-seeded first), checked for non-finites per
+        member. A solver error fails every live member (it cannot be traced to one)."""
+        p = self.pop
+        policy.start_episode(n)
+        policy.mode = "random" if n <= self.spec.algo.warmup_episodes else "explore"
+        p.env.set_group_seeds([episode_seed(s, n) for s in p.seeds])
         try:
-            batch = next(iterator)
+            with torch.no_grad():
+                batch = p.env.rollout(p.env.horizon, policy, break_when_any_done=False)
         except FloatingPointError as err:
-            if isinstance(err, Divergence):
-                raise
-            raise Divergence(f"at episode {n}, step {p.action_check.step}: {err}") from err
-        check_batch(batch, n)
+            for i, _ in self._live():
+                p.fail(i, f"at episode {n}, step {policy.step}: {err}")
+            return None
+        rows = p.envs_per_member
+        for i, _ in self._live():
+            try:
+                check_batch(batch[i * rows : (i + 1) * rows], n)
+            except Divergence as err:
+                p.fail(i, str(err))
         return batch
 
-    def _store(self, batch: TensorDictBase, n: int, journal: ReplayJournal, upd) -> None:
-        """Journal episode ``n``'s transitions, then add them to the replay buffer."""
-        p = self.parts
-        flat = batch.reshape(-1).select(*REPLAY_KEYS)
-        if upd.descriptors is None and p.uses_descriptors:
-            upd.descriptors = layout_descriptors(batch)
-        journal.write(n, flat.cpu())
-        p.replay.extend(flat)
+    def _store(self, batch: TensorDictBase | None, n: int, journals) -> None:
+        """Journal each live member's episode ``n``, then add every member's to the replay."""
+        if batch is None:
+            return
+        p = self.pop
+        flat = batch.select(*REPLAY_KEYS).reshape(p.size, -1)
+        for i, _ in self._live():
+            journals[i].write(n, flat[i].cpu())
+        p.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
 
-    def _learn(self, upd: DDPGUpdater, n: int, n_updates: int) -> tuple[float, float]:
-        """Anneal the noise by one episode and run the episode's gradient updates."""
-        self.parts.exploration.step(self.parts.frames_per_episode)
-        return upd.update(n_updates, n)
+    def _record_failures(self) -> None:
+        """Write the status of members that failed this episode and close their loggers."""
+        p = self.pop
+        for i, m in enumerate(self.members):
+            message = p.failures.get(i)
+            if message is None or not m.trains:
+                continue
+            m.previously_failed = message
+            self._mark_failed(m, message)
+            where = "" if len(self.members) == 1 else f"{m.folder.root}: "
+            print(f"run failed: {where}{message}")
 
-    def _maybe_evaluate(self, n: int) -> dict[str, float | None]:
+    def _maybe_evaluate(self, n: int) -> list[dict[str, float | None]]:
         """Deterministic evaluation every ``eval_every`` episodes and after the last one.
 
-        Returns the :data:`EVAL_COLUMNS` of episode ``n``'s metrics row: the evaluation's mean
-        reward per step and the credit-assignment diagnostics on its states (NaN where every
-        state was skipped), or ``None`` for each when ``n`` is not evaluated.
+        Returns, per member, the :data:`EVAL_COLUMNS` of episode ``n``'s metrics row: the
+        evaluation's mean reward per step and the credit-assignment diagnostics on its states
+        (NaN where every state was skipped), or ``None`` for each when ``n`` is not evaluated.
+        Every member is scored on the same ``eval_episodes`` episodes of ``eval_seed``.
         """
-        spec, p = self.spec, self.parts
+        spec, p = self.spec, self.pop
         every = spec.train.eval_every
-        if not every or (n % every and n != spec.train.episodes):
-            return dict.fromkeys(EVAL_COLUMNS)
-        p.eval_policy[-1].start_episode(n)
-        try:
-            score, rollout = evaluate(
-                p.eval_env, p.eval_policy, spec.train.eval_seed, return_rollout=True
-            )
-        except FloatingPointError as err:
-            raise Divergence(f"in the evaluation after episode {n}: {err}") from err
-        layout = getattr(p.eval_env, "base_env", p.eval_env).layout
-        credit = credit_diagnostics(p.critic, rollout, layout.labels, layout.k)
-        return {"eval_mean_reward": score, **credit}
+        if not every or (n % every and n != spec.train.episodes) or not any(p.alive):
+            return [dict.fromkeys(EVAL_COLUMNS)] * p.size
+        policy = PopulationPolicy(p, mode="greedy")
+        policy.start_episode(n)
+        p.eval_env.set_seed(spec.train.eval_seed)
+        with torch.no_grad():
+            rollout = p.eval_env.rollout(p.eval_env.horizon, policy, break_when_any_done=False)
+        per = spec.train.eval_episodes
+        reward = rollout.get(("next", "reward")).reshape(p.size, -1)
+        layout = p.eval_env.layout
+        out = []
+        for i in range(p.size):
+            if not p.alive[i]:
+                out.append(dict.fromkeys(EVAL_COLUMNS))
+                continue
+            if not bool(torch.isfinite(reward[i]).all()):
+                p.fail(i, f"in the evaluation after episode {n}: non-finite reward")
+                out.append(dict.fromkeys(EVAL_COLUMNS))
+                continue
+            part = rollout[i * per : (i + 1) * per]
+            credit = credit_diagnostics(p.critics[i], part, layout.labels, layout.k)
+            out.append({"eval_mean_reward": float(reward[i].mean()), **credit})
+        return out
 
-    def write_references(self) -> dict[str, float] | None:
-        """Score the reference controllers on this run's evaluation episodes into
-        ``<run dir>/references.json``; returns the scores, or ``None`` (with a warning) when
+    def write_references(self, members: list[Member]) -> dict[str, float] | None:
+        """Score the reference controllers on this run's evaluation episodes into each of
+        ``members``' ``references.json``; returns the scores, or ``None`` (with a warning) when
         they could not be computed (the run goes on without them).
 
         :meth:`run` calls it at the start of a fresh run, and on resuming a folder that lacks
         the file (a run started before it existed); a resume never rescores an existing file,
-        and a finished run is left as it is. The file plays no part in resuming.
+        and a finished run is left as it is. The file plays no part in resuming. The scores
+        are the same for every member (same env, action dimension and evaluation episodes).
 
         The file (one JSON object): ``env``, ``action_dim``, ``eval_episodes``, ``eval_seed``
         and what :func:`pdrl.baselines.reference_scores` returns: ``zero``,
@@ -376,7 +526,6 @@ class Trainer:
         a non-finite value is written as ``null``.
         """
         spec = self.spec
-        path = self.folder.root / REFERENCES_FILE
         try:
             scores = baselines.reference_scores(
                 spec.env_name,
@@ -389,7 +538,7 @@ class Trainer:
         except Exception as err:  # noqa: BLE001 - a reference must never stop training
             warnings.warn(
                 f"reference controllers not scored ({type(err).__name__}: {err}); "
-                f"{path} not written, training goes on",
+                f"{REFERENCES_FILE} not written, training goes on",
                 stacklevel=2,
             )
             return None
@@ -401,16 +550,32 @@ class Trainer:
             "eval_seed": spec.train.eval_seed,
             **{k: v if math.isfinite(v) else None for k, v in scores.items()},
         }
-        atomic_write_bytes(path, (json.dumps(doc, indent=1) + "\n").encode(), durable=False)
+        data = (json.dumps(doc, indent=1) + "\n").encode()
+        for m in members:
+            atomic_write_bytes(m.folder.root / REFERENCES_FILE, data, durable=False)
         return {k: v for k, v in scores.items() if math.isfinite(v)}
 
     def _finish(self, total: int) -> TrainResult:
-        spec, folder, p = self.spec, self.folder, self.parts
-        payload = actor_payload(
-            p.actor, spec.algo.name, p.field_shape, p.env.action_spec, spec.model, p.descriptor_dim
-        )
-        atomic_torch_save(payload, folder.actor)
-        msg = f"completed {total} episodes"
-        folder.write_status("completed", total, total, msg)
-        ReplayJournal(folder).remove()
-        return TrainResult(folder.root, "completed", total, total, msg, 0)
+        spec, p = self.spec, self.pop
+        for i, m in self._live():
+            payload = actor_payload(
+                p.actors[i],
+                spec.algo.name,
+                p.field_shape,
+                p.env.action_spec,
+                spec.model,
+                p.descriptor_dim,
+            )
+            atomic_torch_save(payload, m.folder.actor)
+            m.folder.write_status("completed", total, total, f"completed {total} episodes")
+            ReplayJournal(m.folder).remove()
+        failed = [m for m in self.members if m.previously_failed is not None]
+        where = self.members[0].folder.root if len(self.members) == 1 else self.root
+        if not failed:
+            return TrainResult(where, "completed", total, total, f"completed {total} episodes", 0)
+        done = len(self.members) - len(failed)
+        msg = "; ".join(f"{m.folder.root.name}: {m.previously_failed}" for m in failed)
+        if len(self.members) > 1:
+            msg = f"{done} of {len(self.members)} members completed {total} episodes; failed: {msg}"
+        episodes = total if done else max(m.done for m in failed)
+        return TrainResult(where, "failed", episodes, total, msg, EXIT_FAILED)

@@ -105,6 +105,24 @@ def test_batched_equals_single_envs(name, k):
         assert (together[:, i : i + 1] == alone).all()
 
 
+@pytest.mark.parametrize(("name", "k"), SMALL)
+def test_group_seeds_make_each_group_the_batch_of_its_seed(name, k):
+    """A seed population's env: group j of g envs is a g-env batch under set_seed(seeds[j])."""
+    seeds, g = [5, 17, 5], 2
+    together = make_env(name, k, num_envs=len(seeds) * g, horizon=4)
+    actions = random_actions(together, 9)  # crosses two episode boundaries
+    together.set_group_seeds(seeds)
+    out = run(together, actions)
+    for j, seed in enumerate(seeds):
+        alone = make_env(name, k, num_envs=g, horizon=4)
+        alone.set_seed(seed)
+        rows = slice(j * g, (j + 1) * g)
+        assert (out[:, rows] == run(alone, actions[:, rows])).all()
+    assert not torch.equal(out["observation"][0, 0], out["observation"][0, 2])
+    with pytest.raises(ValueError, match="length divides num_envs=6, got 4 seeds"):
+        together.set_group_seeds([1, 2, 3, 4])
+
+
 def test_set_layout_mid_life():
     env = make_env("heat_invader", 25, num_envs=2, seed=5)
     run(env, random_actions(env, 5))

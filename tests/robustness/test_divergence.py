@@ -15,15 +15,15 @@ import torch
 from robust_run import EPISODES, Child, cli, curve, metrics_rows, status, train_in_process
 
 import pdrl.train.trainer as trainer_module
-from pdrl.train.components import DDPGUpdater
+from pdrl.train.components import PopulationUpdater
 
 HORIZON = 10  # env.horizon of the tiny runs
 UPDATES_PER_EPISODE = 10  # updates_per_step (1.0) x horizon
 
 
-def poison_field(parts) -> None:
+def poison_field(pop) -> None:
     """The training env's field turns NaN as the solver reads it at episode 3, step 4."""
-    solver = parts.env.solver
+    solver = pop.env.solver
     real_forward = solver.forward
     calls = {"n": 0}
 
@@ -37,14 +37,14 @@ def poison_field(parts) -> None:
 
 
 def poison_after_episode_2(params_of):
-    """Wrap ``DDPGUpdater.update``: after episode 2, fill ``params_of(parts)`` with NaN."""
-    real_update = DDPGUpdater.update
+    """Wrap ``PopulationUpdater.update``: after episode 2, fill ``params_of(pop)`` with NaN."""
+    real_update = PopulationUpdater.update
 
     def update(self, n, episode):
         out = real_update(self, n, episode)
         if episode == 2:
             with torch.no_grad():
-                for p in params_of(self.parts):
+                for p in params_of(self.pop):
                     p.fill_(math.nan)
         return out
 
@@ -55,18 +55,11 @@ CASES = {
     "field": (r"episode 3, step 4: T contains \d+ non-finite", None),
     "action": (
         r"non-finite action at episode 3, step 1",
-        poison_after_episode_2(lambda parts: parts.actor.parameters()),
+        poison_after_episode_2(lambda pop: pop.actors[0].parameters()),
     ),
     "loss": (
         rf"non-finite critic loss at episode 3, update {UPDATES_PER_EPISODE + 1}",
-        poison_after_episode_2(
-            # the float tensors only: the field critic's adapter holds integer region labels
-            lambda parts: [
-                p
-                for p in parts.loss.value_network_params.values(True, True)
-                if p.is_floating_point()
-            ]
-        ),
+        poison_after_episode_2(lambda pop: pop.critics[0].parameters()),
     ),
 }
 
@@ -75,16 +68,16 @@ CASES = {
 def test_injected_nan_fails_the_run_naming_what_and_where(what, baseline, tmp_path, monkeypatch):
     pattern, update = CASES[what]
     if update is None:
-        real_build = trainer_module.build_components
+        real_build = trainer_module.build_population
 
         def build(spec):
-            parts = real_build(spec)
-            poison_field(parts)
-            return parts
+            pop = real_build(spec)
+            poison_field(pop)
+            return pop
 
-        monkeypatch.setattr(trainer_module, "build_components", build)
+        monkeypatch.setattr(trainer_module, "build_population", build)
     else:
-        monkeypatch.setattr(DDPGUpdater, "update", update)
+        monkeypatch.setattr(PopulationUpdater, "update", update)
     run = tmp_path / "run"
     result = train_in_process(run)
     assert result.state == "failed", result

@@ -33,7 +33,7 @@ def forbid_training(monkeypatch) -> None:
     def build(spec):
         raise AssertionError("training started although the run folder is unusable")
 
-    monkeypatch.setattr(trainer_module, "build_components", build)
+    monkeypatch.setattr(trainer_module, "build_population", build)
 
 
 # ---------------------------------------------------------------- wandb

@@ -1,63 +1,28 @@
-"""Pieces of the pipeline checked in isolation: the fused target update, the chunked replay
-sampling, the run folder."""
+"""Pieces of the pipeline checked in isolation: the population's DDPG update against TorchRL's
+DDPGLoss, the per-member replay and its chunked sampling, the run folder."""
 
 from __future__ import annotations
 
 import errno
+import math
 import os
-import warnings
 
 import pytest
 import torch
-from tensordict.nn import TensorDictModule
-from torch import nn
-from torchrl.objectives import DDPGLoss, SoftUpdate
+from tensordict import TensorDict
+from torchrl.objectives import DDPGLoss, ValueEstimators
 from train_helpers import TINY, compose_config
 
 from pdrl.config import validate_config
 from pdrl.train.components import (
     REPLAY_KEYS,
     SAMPLE_CHUNK,
-    DDPGUpdater,
-    FusedSoftUpdate,
-    build_components,
+    PopulationPolicy,
+    PopulationReplay,
+    PopulationUpdater,
+    build_population,
 )
 from pdrl.train.rundir import METRICS_HEADER, RunFolder, atomic_write_bytes
-
-
-def _loss(seed: int) -> DDPGLoss:
-    torch.manual_seed(seed)
-    actor = TensorDictModule(nn.Linear(3, 2), ["observation"], ["action"])
-
-    class Q(nn.Module):
-        def __init__(self):
-            super().__init__()
-            self.net = nn.Linear(5, 1)
-
-        def forward(self, obs, act):
-            return self.net(torch.cat([obs, act], -1))
-
-    critic = TensorDictModule(Q(), ["observation", "action"], ["state_action_value"])
-    return DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
-
-
-def test_fused_soft_update_is_bitwise_torchrl_soft_update():
-    losses = [_loss(0), _loss(0)]
-    updaters = [SoftUpdate(losses[0], tau=0.05), FusedSoftUpdate(losses[1], tau=0.05)]
-    for step in range(5):
-        for loss, updater in zip(losses, updaters, strict=True):
-            with torch.no_grad():  # move the online nets, as an optimiser step would
-                for p in loss.actor_network_params.values(True, True):
-                    p.add_(0.1 * (step + 1))
-                for p in loss.value_network_params.values(True, True):
-                    p.mul_(0.9)
-            updater.step()
-    a, b = (loss.state_dict() for loss in losses)
-    assert a.keys() == b.keys()
-    assert all(torch.equal(a[k], b[k]) for k in a)
-    assert not torch.equal(
-        a["target_actor_network_params.module.weight"], a["actor_network_params.module.weight"]
-    )
 
 
 def test_metrics_truncation_keeps_checkpointed_rows_and_drops_torn_lines(tmp_path):
@@ -73,19 +38,77 @@ def test_metrics_truncation_keeps_checkpointed_rows_and_drops_torn_lines(tmp_pat
     assert lines[1] == "1,10,-0.5" + "," * (len(METRICS_HEADER) - 3)  # absent values: empty
 
 
-def test_chunked_replay_sampling_gives_batch_size_minibatches_without_warnings():
-    spec = validate_config(compose_config(*TINY, "algo=ddpg"))
-    torch.manual_seed(0)
-    parts = build_components(spec)
+def _filled(*overrides: str):
+    """A population with one random-action episode per member in its replay."""
+    spec = validate_config(compose_config(*TINY, *overrides))
+    pop = build_population(spec)
+    policy = PopulationPolicy(pop, mode="random")
     with torch.no_grad():
-        rollout = parts.env.rollout(spec.horizon, parts.policy, break_when_any_done=False)
-    parts.replay.extend(rollout.reshape(-1).select(*REPLAY_KEYS))
+        rollout = pop.env.rollout(spec.horizon, policy, break_when_any_done=False)
+    flat = rollout.select(*REPLAY_KEYS).reshape(pop.size, -1)
+    pop.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
+    return spec, pop
+
+
+def test_population_losses_equal_torchrl_ddpg_loss():
+    """The written-out update is DDPGLoss with TD(0): same critic and actor losses, and the
+    same gradients, on the same batch with the same networks."""
+    spec, pop = _filled("algo=ddpg_ad", "population=2", "algo.reward_scale=3.0")
+    upd = PopulationUpdater(pop)
+    batch = next(upd._samples(1))
+    i = 1
+    loss = DDPGLoss(pop.actors[i], pop.critics[i], delay_actor=True, delay_value=True)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=spec.algo.gamma)
+    n = batch["action"].shape[1]
+    desc = pop.descriptors.expand(n, *pop.descriptors.shape)
+    td = TensorDict(
+        {
+            "observation": batch["observation"][i],
+            "action": batch["action"][i],
+            "action_descriptors": desc,
+            "next": {
+                "observation": batch[("next", "observation")][i],
+                "action_descriptors": desc,
+                "reward": batch[("next", "reward")][i],
+                "terminated": batch[("next", "terminated")][i],
+                "done": batch[("next", "terminated")][i],
+            },
+        },
+        [n],
+    )
+    expected = loss(td)
+    value, actor = upd._losses(i, batch)
+    torch.testing.assert_close(value, expected["loss_value"])
+    torch.testing.assert_close(actor, expected["loss_actor"])
+    params = [*pop.actors[i].parameters(), *pop.critics[i].parameters()]
+    mine = torch.autograd.grad(value + actor, params)
+    theirs = torch.autograd.grad(expected["loss_value"] + expected["loss_actor"], params)
+    for a, b in zip(mine, theirs, strict=True):
+        torch.testing.assert_close(a, b)
+
+
+def test_chunked_replay_sampling_gives_per_member_minibatches():
+    spec, pop = _filled("algo=ddpg", "population=3")
     n = SAMPLE_CHUNK + 3  # one full chunk and a partial one
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", UserWarning)  # e.g. TorchRL's batch-size conflict
-        batches = list(DDPGUpdater(parts)._samples(n))
-        DDPGUpdater(parts).update(2, episode=1)
-    assert [b.shape for b in batches] == [torch.Size([spec.algo.batch_size])] * n
+    batches = list(PopulationUpdater(pop)._samples(n))
+    assert len(batches) == n
+    b = spec.algo.batch_size
+    assert all(x["action"].shape == (3, b, spec.action_dim) for x in batches)
+    assert all(x[("next", "reward")].shape == (3, b, 1) for x in batches)
+    critic, actor = PopulationUpdater(pop).update(2, episode=1)
+    assert len(critic) == len(actor) == 3 and all(math.isfinite(c) for c in critic)
+
+
+def test_replay_ring_keeps_the_newest_transitions():
+    replay = PopulationReplay(members=2, capacity=5, device="cpu")
+    for start in (0, 3, 6):
+        values = torch.arange(start, start + 3, dtype=torch.float32)
+        replay.extend({"x": torch.stack([values, -values]).unsqueeze(-1)})
+    assert len(replay) == 5
+    assert sorted(replay.data["x"][0, :, 0].tolist()) == [4.0, 5.0, 6.0, 7.0, 8.0]
+    torch.testing.assert_close(replay.data["x"][1], -replay.data["x"][0])
+    drawn = replay.sample([torch.Generator().manual_seed(0)] * 2, 50)["x"]
+    assert set(drawn[0, :, 0].tolist()) <= {4.0, 5.0, 6.0, 7.0, 8.0}
 
 
 def test_a_failing_write_names_the_file(tmp_path, monkeypatch):

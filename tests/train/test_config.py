@@ -9,7 +9,7 @@ from train_helpers import TINY, compose_config
 
 from pdrl.config import ConfigError, validate_config
 from pdrl.envs import ENV_NAMES
-from pdrl.train.components import build_components
+from pdrl.train.components import PopulationPolicy, build_population
 
 ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
 PAPER_K = {"pde_model": 36, "heat_invader": 25}
@@ -22,12 +22,10 @@ def test_every_env_algo_composition_builds(env, algo):
     assert config["logger"]["group"] == f"{env}-k{PAPER_K[env]}-{algo}"
     spec = validate_config(config)
     assert (spec.env_name, spec.algo.name, spec.action_dim) == (env, algo, PAPER_K[env])
-    torch.manual_seed(0)
-    parts = build_components(spec)
-    with torch.no_grad():
-        td = parts.policy(parts.env.reset())
+    pop = build_population(spec)
+    td = PopulationPolicy(pop)(pop.env.reset())
     assert td["action"].shape == (1, PAPER_K[env])
-    assert parts.env.action_spec.is_in(td["action"])
+    assert pop.env.action_spec.is_in(td["action"])
 
 
 def test_defaults_are_the_ddpg_papers_but_for_the_per_env_agent_settings():

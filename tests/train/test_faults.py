@@ -13,7 +13,7 @@ import torch
 from train_helpers import read_metrics, train
 
 import pdrl.train.loggers as loggers_mod
-from pdrl.train.components import DDPGUpdater
+from pdrl.train.components import PopulationUpdater
 from pdrl.train.rundir import RunFolder
 
 
@@ -31,16 +31,16 @@ def _assert_failed(run_dir, result, message, rows):
 
 
 def test_nan_actor_weights_stop_at_the_first_bad_action(tmp_path, monkeypatch):
-    original = DDPGUpdater.update
+    original = PopulationUpdater.update
 
     def update(self, n, episode):
         out = original(self, n, episode)
         if episode == 3:
             with torch.no_grad():
-                next(self.parts.actor.parameters()).fill_(float("nan"))
+                next(self.pop.actors[0].parameters()).fill_(float("nan"))
         return out
 
-    monkeypatch.setattr(DDPGUpdater, "update", update)
+    monkeypatch.setattr(PopulationUpdater, "update", update)
     result = train(tmp_path)
     _assert_failed(tmp_path, result, "non-finite action at episode 4, step 1", rows=3)
 
@@ -48,11 +48,11 @@ def test_nan_actor_weights_stop_at_the_first_bad_action(tmp_path, monkeypatch):
 def test_non_finite_field_from_the_solver_names_episode_and_step(tmp_path, monkeypatch):
     import pdrl.train.components as comp
 
-    build = comp.build_components
+    build = comp.build_population
 
     def build_with_bad_solver(spec):
-        parts = build(spec)
-        solver, calls = parts.env.solver, {"n": 0}
+        pop = build(spec)
+        solver, calls = pop.env.solver, {"n": 0}
         forward = solver.forward
 
         def exploding(*args, **kwargs):
@@ -62,9 +62,9 @@ def test_non_finite_field_from_the_solver_names_episode_and_step(tmp_path, monke
             return forward(*args, **kwargs)
 
         solver.forward = exploding
-        return parts
+        return pop
 
-    monkeypatch.setattr("pdrl.train.trainer.build_components", build_with_bad_solver)
+    monkeypatch.setattr("pdrl.train.trainer.build_population", build_with_bad_solver)
     result = train(tmp_path)
     _assert_failed(tmp_path, result, "at episode 3, step 7: non-finite temperature field T", rows=2)
 
@@ -72,12 +72,12 @@ def test_non_finite_field_from_the_solver_names_episode_and_step(tmp_path, monke
 def test_nan_reward_is_caught_before_it_reaches_the_replay(tmp_path, monkeypatch):
     import pdrl.train.components as comp
 
-    build = comp.build_components
+    build = comp.build_population
 
     def build_with_bad_reward(spec):
         # the training env's own steps only (the reference controllers run other envs)
-        parts = build(spec)
-        advance, calls = parts.env._advance, {"n": 0}
+        pop = build(spec)
+        advance, calls = pop.env._advance, {"n": 0}
 
         def bad_reward(u, source):
             field, reward = advance(u, source)
@@ -86,26 +86,26 @@ def test_nan_reward_is_caught_before_it_reaches_the_replay(tmp_path, monkeypatch
                 reward = torch.full_like(reward, float("nan"))
             return field, reward
 
-        parts.env._advance = bad_reward
-        return parts
+        pop.env._advance = bad_reward
+        return pop
 
-    monkeypatch.setattr("pdrl.train.trainer.build_components", build_with_bad_reward)
+    monkeypatch.setattr("pdrl.train.trainer.build_population", build_with_bad_reward)
     result = train(tmp_path, "train.eval_every=0")
     _assert_failed(tmp_path, result, "non-finite next/reward at episode 2, step 10", rows=1)
 
 
 @pytest.mark.filterwarnings("error::UserWarning")  # e.g. float() of a loss requiring grad
 def test_nan_loss_names_the_loss_episode_and_update(tmp_path, monkeypatch):
-    original = DDPGUpdater._samples
+    original = PopulationUpdater._samples
 
     def poisoned(self, n):
         for batch in original(self, n):
             if self.updates >= 13:  # episode 3 (10 updates per episode after warm-up)
-                batch = batch.clone()
+                batch = dict(batch)
                 batch["next", "reward"] = torch.full_like(batch["next", "reward"], float("nan"))
             yield batch
 
-    monkeypatch.setattr(DDPGUpdater, "_samples", poisoned)
+    monkeypatch.setattr(PopulationUpdater, "_samples", poisoned)
     result = train(tmp_path)
     _assert_failed(tmp_path, result, "non-finite critic loss at episode 3, update 14", rows=2)
 

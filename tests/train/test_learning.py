@@ -14,26 +14,31 @@ from pdrl.agents.io import load_actor
 from pdrl.baselines import reference_scores
 from pdrl.config import validate_config
 from pdrl.train import Trainer
-from pdrl.train.components import REPLAY_KEYS, build_components
+from pdrl.train.components import (
+    REPLAY_KEYS,
+    PopulationPolicy,
+    PopulationUpdater,
+    build_population,
+)
 from pdrl.train.evaluate import evaluate
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
 def test_critic_loss_falls_on_a_fixed_replay_batch(algo):
     spec = validate_config(compose_config(f"algo={algo}", "action_dim=16", "logger=none"))
-    torch.manual_seed(0)
-    parts = build_components(spec)
+    pop = build_population(spec)
     with torch.no_grad():
-        rollout = parts.env.rollout(spec.horizon, parts.policy, break_when_any_done=False)
-    parts.replay.extend(rollout.reshape(-1).select(*REPLAY_KEYS, "action_descriptors"))
-    batch = parts.replay.sample(batch_size=64)
-    batch["next", "action_descriptors"] = batch["action_descriptors"]
+        rollout = pop.env.rollout(spec.horizon, PopulationPolicy(pop), break_when_any_done=False)
+    flat = rollout.select(*REPLAY_KEYS).reshape(1, -1)
+    pop.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
+    updater = PopulationUpdater(pop)
+    batch = next(updater._samples(1))
     losses = []
     for _ in range(150):
-        loss = parts.loss(batch.clone())["loss_value"]
-        parts.critic_optim.zero_grad()
+        loss, _ = updater._losses(0, batch)
+        pop.critic_optim.zero_grad()
         loss.backward()
-        parts.critic_optim.step()
+        pop.critic_optim.step()
         losses.append(float(loss.detach()))
     assert losses[-1] < 0.1 * losses[0]
     assert all(b <= 1.5 * a for a, b in zip(losses[::10], losses[10::10], strict=False))
@@ -58,8 +63,7 @@ def test_brief_training_beats_untrained_policy_and_zero_action(algo, tmp_path):
     )
     config = compose_config(*overrides)
     spec = validate_config(config)
-    torch.manual_seed(spec.seed)
-    untrained = build_components(spec)  # same seed: the trainer's initial networks
+    untrained = build_population(spec)  # the trainer's initial networks
     result = Trainer(spec, tmp_path, config).run()
     assert result.state == "completed"
     zero = TensorDictModule(
@@ -67,7 +71,7 @@ def test_brief_training_beats_untrained_policy_and_zero_action(algo, tmp_path):
     )
     env, seed = untrained.eval_env, spec.train.eval_seed
     trained_r = evaluate(env, load_actor(tmp_path / "actor.pt"), seed)
-    untrained_r = evaluate(env, untrained.actor, seed)
+    untrained_r = evaluate(env, untrained.actors[0], seed)
     zero_r = evaluate(env, zero, seed)
     # rewards are negative costs: require a clear (>= 15 %) cost reduction over both
     assert trained_r > 0.85 * zero_r, (trained_r, zero_r)
@@ -90,8 +94,7 @@ def test_ddpg_ad_learns_spatial_feedback_on_a_small_pde_model(tmp_path):
     spec = validate_config(config)
     result = Trainer(spec, tmp_path, config).run()
     assert result.state == "completed"
-    torch.manual_seed(spec.seed)
-    env, seed = build_components(spec).eval_env, spec.train.eval_seed
+    env, seed = build_population(spec).eval_env, spec.train.eval_seed
     trained = evaluate(env, load_actor(tmp_path / "actor.pt"), seed)
     refs = reference_scores(
         "pde_model", 16, episodes=spec.train.eval_episodes, seed=seed, env_constants={}

@@ -1,0 +1,171 @@
+"""Seed populations: member ``s`` of ``population=N`` is the single run ``seed=s``; members are
+independent (a perturbed or failed member leaves the others unchanged); a killed population
+resumes from the newest episode every member has checkpointed."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from train_helpers import CONF, TINY, compose_config, curve, read_metrics, train
+
+import pdrl.train.trainer as trainer_mod
+from pdrl.analysis.runs import load_sweep, sweep_grid
+from pdrl.config import ConfigError, validate_config
+from pdrl.train import Trainer
+from pdrl.train.components import PopulationUpdater
+
+EPISODES = 5
+
+
+class Kill(BaseException):
+    """Stands in for SIGKILL: no handler of the trainer catches it."""
+
+
+@pytest.fixture(scope="module")
+def population(tmp_path_factory):
+    root = tmp_path_factory.mktemp("population")
+    result = train(root, "population=3", "seed=0", f"train.episodes={EPISODES}")
+    assert result.state == "completed", result
+    return root
+
+
+def _rewards(run_dir) -> list[float]:
+    return [float(r["mean_reward"]) for r in read_metrics(run_dir)]
+
+
+def test_population_writes_one_ordinary_run_folder_per_member(population):
+    assert sorted(p.name for p in population.iterdir() if p.is_dir()) == [
+        "seed0",
+        "seed1",
+        "seed2",
+    ]
+    for s in range(3):
+        folder = population / f"seed{s}"
+        for name in ("config.yaml", "metrics.csv", "status.json", "actor.pt", "references.json"):
+            assert (folder / name).exists(), (folder, name)
+        assert json.loads((folder / "status.json").read_text())["state"] == "completed"
+        assert f"seed: {s}\n" in (folder / "config.yaml").read_text()
+    sweep = load_sweep(population)
+    assert [r.seed for r in sweep.runs] == [0, 1, 2] and not sweep.skipped
+
+
+def test_member_is_the_single_run_of_its_seed(population, tmp_path):
+    train(tmp_path, "seed=1", f"train.episodes={EPISODES}")
+    member, single = _rewards(population / "seed1"), _rewards(tmp_path)
+    assert len(member) == len(single) == EPISODES
+    for a, b in zip(member, single, strict=True):
+        assert abs(a - b) <= 1e-3 * abs(b), (member, single)
+    assert _rewards(population / "seed0") != member  # members differ from each other
+
+
+def test_a_shifted_population_shares_its_members(population, tmp_path):
+    """Seeds 1..2 trained beside seed 3 instead of seed 0: the same two experiments."""
+    train(tmp_path, "population=3", "seed=1", f"train.episodes={EPISODES}")
+    for s in (1, 2):
+        assert curve(tmp_path / f"seed{s}") == curve(population / f"seed{s}")
+
+
+def test_a_failing_member_leaves_the_others_unchanged(tmp_path, monkeypatch):
+    real_update = PopulationUpdater.update
+
+    def update(self, n, episode):
+        out = real_update(self, n, episode)
+        if episode == 2:
+            with torch.no_grad():
+                next(self.pop.actors[0].parameters()).fill_(math.nan)
+        return out
+
+    monkeypatch.setattr(PopulationUpdater, "update", update)
+    result = train(
+        tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}", "train.eval_every=0"
+    )
+    assert (result.state, result.exit_code) == ("failed", trainer_mod.EXIT_FAILED)
+    assert "2 of 3 members completed" in result.message
+    failed = json.loads((tmp_path / "seed0" / "status.json").read_text())
+    assert failed["state"] == "failed" and failed["episode"] == 2
+    assert "non-finite action at episode 3, step 1" in failed["message"]
+    assert not (tmp_path / "seed0" / "actor.pt").exists()
+    clean = tmp_path / "clean"
+    monkeypatch.setattr(PopulationUpdater, "update", real_update)
+    train(clean, "population=3", "seed=0", f"train.episodes={EPISODES}", "train.eval_every=0")
+    assert curve(tmp_path / "seed0") == curve(clean / "seed0")[:2]
+    for s in (1, 2):  # the other members never noticed
+        assert curve(tmp_path / f"seed{s}") == curve(clean / f"seed{s}")
+    # a rerun keeps the failed member failed and finds the others complete
+    again = train(
+        tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}", "train.eval_every=0"
+    )
+    assert again.state == "failed"
+    assert json.loads((tmp_path / "seed0" / "status.json").read_text())["episode"] == 2
+
+
+@pytest.mark.parametrize("lagging", [False, True])
+def test_killed_population_resumes_to_the_uninterrupted_curves(
+    population, tmp_path, monkeypatch, lagging
+):
+    """Killed at episode 3's checkpoint writes: after all three (every member resumes from
+    episode 3) or after the first (``lagging``: every member resumes from episode 2, the first
+    from its previous generation)."""
+    original = trainer_mod.save_checkpoint
+    writes = {"n": 0}
+
+    def save(folder, state):
+        if state["episode"] == 3:
+            writes["n"] += 1
+            if lagging and writes["n"] == 2:
+                raise Kill
+        original(folder, state)
+        if not lagging and writes["n"] == 3:
+            raise Kill
+
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", save)
+    with pytest.raises(Kill):
+        train(tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}")
+    newest = [
+        torch.load(tmp_path / f"seed{s}" / "checkpoint.pt", weights_only=True)["episode"]
+        for s in range(3)
+    ]
+    assert newest == ([3, 2, 2] if lagging else [3, 3, 3])
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", original)
+    result = train(tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}")
+    assert result.state == "completed", result
+    for s in range(3):
+        assert [int(r["episode"]) for r in read_metrics(tmp_path / f"seed{s}")] == [1, 2, 3, 4, 5]
+        assert curve(tmp_path / f"seed{s}") == curve(population / f"seed{s}")
+
+
+def test_population_and_seed_range_are_validated():
+    with pytest.raises(ConfigError, match="population=0 is invalid"):
+        validate_config(compose_config(*TINY, "population=0"))
+    with pytest.raises(ConfigError, match=r"seed=9223372036854775807 is invalid with population=2"):
+        validate_config(compose_config(*TINY, "population=2", f"seed={2**63 - 1}"))
+
+
+def _run_dir(*overrides: str) -> str:
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=list(overrides), return_hydra_config=True)
+    return OmegaConf.select(cfg, "hydra.run.dir")
+
+
+def test_run_dir_is_the_seed_folder_for_one_run_and_the_cell_for_a_population():
+    assert _run_dir("seed=4") == "runs/pde_model/k36/ddpg_ad/seed4"
+    assert _run_dir("seed=4", "population=5") == "runs/pde_model/k36/ddpg_ad"
+
+
+def test_sweep_grid_expands_each_population_into_its_seeds():
+    cfg = compose_config(*TINY, "seed=10", "population=3")
+    cfg["hydra"] = {"sweeper": {"params": {"action_dim": "4,9"}}, "overrides": {"task": []}}
+    grid = sweep_grid(cfg)
+    assert grid == [("pde_model", k, "ddpg_ad", s) for k in (4, 9) for s in (10, 11, 12)]
+
+
+def test_trainer_api_accepts_a_population(tmp_path):
+    config = compose_config(*TINY, "population=2", "train.episodes=2")
+    result = Trainer(validate_config(config), tmp_path, config).run()
+    assert result.state == "completed" and result.run_dir == tmp_path
+    assert "already complete" in Trainer(validate_config(config), tmp_path, config).run().message
