@@ -3,6 +3,7 @@
     python benchmarks/bench_population.py                # N = 1, 5, 30, 50 (ddpg_ad, k=100)
     python benchmarks/bench_population.py --quick        # N = 1, 5, 30
     python benchmarks/bench_population.py --device cuda  # the same table on a GPU
+    python benchmarks/bench_population.py --quick model.critic=concat algo.local_channels=0
 
 A seed-step is one env step plus one gradient update of one member (the training loop's unit:
 ``updates_per_step = 1``). For each (env, N) it builds the real pipeline of ``python -m pdrl.run
@@ -13,9 +14,9 @@ run (a member's work does not depend on its seed), so the speed-up at N is
 interleaved in this one process (the machine's load hits every row alike); the table gives
 the min and median over ``--repeats`` and the same torch thread count for every row.
 
-Also measured, interleaved the same way: the networks' forward + backward for N members as N
-plain module calls (what the trainer does) against one ``torch.func.vmap`` over their stacked
-weights (``stack_module_state`` + ``functional_call``), the alternative the trainer rejects.
+Both ``train.member_batching`` paths are measured, interleaved the same way: ``loop`` (each
+member's modules in turn, ``auto``'s choice on CPU) and ``vmap`` (one ``torch.func.vmap`` over
+the stacked weights, ``auto``'s choice on CUDA).
 
 Checks (PASS/FAIL, exit status 1 on a FAIL): speed-up at N=30 >= 5x on pde_model k=100 and
 >= 2x on heat_invader k=100 (the targets of the seed-population issue).
@@ -30,26 +31,30 @@ import time
 
 import torch
 from common import collect, run_spec
-from torch.func import functional_call, stack_module_state, vmap
 
 from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
 
 CELLS = (("pde_model", 100), ("heat_invader", 100))
 TARGETS = {"pde_model": 5.0, "heat_invader": 2.0}  # speed-up at N=30
+BATCHINGS = ("loop", "vmap")  # train.member_batching
 
 
 class Bench:
     """A population of ``n`` with one warm-up episode in its replay."""
 
-    def __init__(self, env: str, k: int, n: int, device: str) -> None:
+    def __init__(
+        self, env: str, k: int, n: int, device: str, batching: str, extra: tuple[str, ...] = ()
+    ) -> None:
         self.spec = spec = run_spec(
             f"env={env}",
             f"action_dim={k}",
             "algo=ddpg_ad",
             f"population={n}",
             f"device={device}",
+            f"train.member_batching={batching}",
             "train.episodes=3",  # replay capacity: 3 episodes per member
             "algo.warmup_episodes=1",
+            *extra,
         )
         self.pop = build_population(spec)
         self.updater = PopulationUpdater(self.pop)
@@ -68,41 +73,6 @@ class Bench:
         return rollout / (n * horizon) + update / (n * updates)
 
 
-def networks_loop_vs_vmap(bench: Bench, repeats: int) -> tuple[float, float]:
-    """Seconds (min over repeats) of actor + critic forward/backward for every member on one
-    batch of 64: as N module calls, and as one vmap over stacked weights."""
-    pop = bench.pop
-    actors = [a.module for a in pop.actors]
-    critics = [c.module for c in pop.critics]
-    params_a, _ = stack_module_state(actors)
-    params_c, _ = stack_module_state(critics)
-    buffers_a = dict(actors[0].named_buffers())
-    buffers_c = dict(critics[0].named_buffers())
-    obs = torch.randn(pop.size, 64, *pop.field_shape, device=pop.device)
-    desc = pop.descriptors
-
-    def loop() -> None:
-        total = 0.0
-        for i in range(pop.size):
-            total = total + critics[i](obs[i], actors[i](obs[i], desc)).mean()
-        total.backward()
-
-    def one(pa, pc, o):
-        action = functional_call(actors[0], (pa, buffers_a), (o, desc))
-        return functional_call(critics[0], (pc, buffers_c), (o, action)).mean()
-
-    def stacked() -> None:
-        vmap(one)(params_a, params_c, obs).sum().backward()
-
-    times = {"loop": [], "vmap": []}
-    for _ in range(repeats):
-        for name, fn in (("loop", loop), ("vmap", stacked)):
-            t0 = time.perf_counter()
-            fn()
-            times[name].append(time.perf_counter() - t0)
-    return min(times["loop"]), min(times["vmap"])
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="N = 1, 5, 30 only")
@@ -110,50 +80,52 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--updates", type=int, default=8, help="updates per member per repeat")
+    parser.add_argument(
+        "overrides", nargs="*", help="extra config overrides, e.g. model.critic=concat"
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     sizes = (1, 5, 30) if args.quick else (1, 5, 30, 50)
     print(
         f"device {args.device}; torch threads {torch.get_num_threads()}; algo ddpg_ad; "
-        f"{args.repeats} interleaved repeats of 1 episode + {args.updates} updates per member"
+        f"{args.repeats} interleaved repeats of 1 episode + {args.updates} updates per member; "
+        f"overrides {args.overrides or 'none'}"
     )
-    benches = {(env, n): Bench(env, k, n, args.device) for env, k in CELLS for n in sizes}
-    times: dict[tuple[str, int], list[float]] = {key: [] for key in benches}
+    keys = [(env, k, n, b) for env, k in CELLS for n in sizes for b in BATCHINGS]
+    benches = {key: Bench(*key[:3], args.device, key[3], tuple(args.overrides)) for key in keys}
+    times: dict[tuple, list[float]] = {key: [] for key in keys}
     for _ in range(args.repeats):
         for key, bench in benches.items():
             times[key].append(bench.seed_step_seconds(args.updates))
     header = (
-        f"{'env':13s} {'k':>4s} {'N':>3s} {'seed-steps/s min':>17s} {'median':>8s} "
-        f"{'speed-up min':>13s} {'median':>7s}"
+        f"{'env':13s} {'k':>4s} {'N':>3s} {'batching':8s} {'seed-steps/s min':>17s} "
+        f"{'median':>8s} {'speed-up min':>13s} {'median':>7s}"
     )
     print(header)
     print("-" * len(header))
     ok = True
     for env, k in CELLS:
-        single = times[(env, 1)]
+        single = times[(env, k, 1, "loop")]  # one run: what N sequential runs repeat N times
         for n in sizes:
-            t = times[(env, n)]
-            fast, mid = 1 / min(t), 1 / statistics.median(t)
-            up_min = min(single) / min(t)
-            up_median = statistics.median(single) / statistics.median(t)
-            print(
-                f"{env:13s} {k:4d} {n:3d} {fast:17.1f} {mid:8.1f} {up_min:12.2f}x {up_median:6.2f}x"
-            )
+            for b in BATCHINGS:
+                t = times[(env, k, n, b)]
+                up_min = min(single) / min(t)
+                up_median = statistics.median(single) / statistics.median(t)
+                print(
+                    f"{env:13s} {k:4d} {n:3d} {b:8s} {1 / min(t):17.1f} "
+                    f"{1 / statistics.median(t):8.1f} {up_min:12.2f}x {up_median:6.2f}x"
+                )
         if 30 in sizes:
-            up = statistics.median(single) / statistics.median(times[(env, 30)])
-            passed = up >= TARGETS[env]
+            best = max(
+                statistics.median(single) / statistics.median(times[(env, k, 30, b)])
+                for b in BATCHINGS
+            )
+            passed = best >= TARGETS[env]
             ok &= passed
             print(
-                f"  {env} speed-up at N=30 (median): {up:.2f}x (target >= {TARGETS[env]:.0f}x) "
-                f"{'PASS' if passed else 'FAIL'}"
+                f"  {env} speed-up at N=30 (median, best batching): {best:.2f}x "
+                f"(target >= {TARGETS[env]:.0f}x) {'PASS' if passed else 'FAIL'}"
             )
-    for env, _ in CELLS:
-        n = max(sizes)
-        loop, stacked = networks_loop_vs_vmap(benches[(env, n)], args.repeats)
-        print(
-            f"networks fwd+bwd, {env} N={n}: loop {1e3 * loop:.1f} ms, vmap {1e3 * stacked:.1f} ms "
-            f"(vmap / loop = {stacked / loop:.2f})"
-        )
     return 0 if ok else 1
 
 

@@ -33,6 +33,8 @@ train:
   eval_episodes: 5      # fixed-seed evaluation episodes (run as one batch)
   eval_seed: 1000003    # the same evaluation episodes for every run, seed and algorithm
   checkpoint_every: 1   # episodes between checkpoints (resume recomputes the ones after it)
+  member_batching: auto # a population's networks: loop (one member after the other) | vmap
+                        # (one torch.func.vmap over stacked weights) | auto (vmap on cuda)
   progress: true        # tqdm bar over episodes
 
 hydra:

@@ -25,6 +25,7 @@ from pdrl.agents.encoders import ENCODER_KINDS
 from pdrl.agents.exploration import NOISE_KINDS
 
 LOGGER_NAMES = ("wandb", "csv", "none")
+MEMBER_BATCHING = ("auto", "loop", "vmap")
 MAX_SEED = 2**63 - 1  # torch.manual_seed's largest seed that every member's RNG accepts
 WANDB_MODES = ("offline", "online", "disabled")
 
@@ -79,6 +80,7 @@ class TrainSpec:
     eval_seed: int
     checkpoint_every: int
     progress: bool
+    member_batching: str = "loop"  # resolved: loop | vmap (see conf/config.yaml)
 
 
 @dataclass(frozen=True)
@@ -320,6 +322,14 @@ def _initial_action(r: _Reader) -> float | None:
     return r.float("model.initial_action")
 
 
+def _member_batching(r: _Reader, device: str) -> str:
+    """``train.member_batching`` resolved: ``auto`` is ``vmap`` on CUDA, else ``loop``."""
+    value = r.choice("train.member_batching", MEMBER_BATCHING, default="auto")
+    if value == "auto":
+        return "vmap" if torch.device(device).type == "cuda" else "loop"
+    return value
+
+
 def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
     """Check a resolved config (plain nested dict, e.g. ``OmegaConf.to_container``).
 
@@ -358,6 +368,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         eval_seed=r.int("train.eval_seed", low=0),
         checkpoint_every=r.int("train.checkpoint_every", low=1),
         progress=r.bool("train.progress"),
+        member_batching=_member_batching(r, device),
     )
     if algo.warmup_episodes >= episodes:
         raise ConfigError(

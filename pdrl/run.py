@@ -36,17 +36,22 @@ EXIT_BAD_INPUT = 2
 BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError)
 
 
-def _plot(run_dir: Path, population: int) -> None:
-    """A single run's learning curve; a population's mean +- s.e. curve and summary table."""
+def _plot(run_dir: Path, seeds: list[int]) -> None:
+    """Each run's learning curve; for a population also the members' mean +- s.e. figure and
+    summary table (``<run dir>/figures/``)."""
     from pdrl.analysis.plot import plot_run, plot_sweep
 
-    try:
-        if population == 1:
-            print(f"plot: {plot_run(run_dir)}")
-        else:
+    folders = [run_dir] if len(seeds) == 1 else [run_dir / f"seed{s}" for s in seeds]
+    for folder in folders:
+        try:
+            print(f"plot: {plot_run(folder)}")
+        except ValueError as err:  # RunLoadError: nothing to plot yet
+            print(f"no plot: {err}")
+    if len(seeds) > 1:
+        try:
             print(f"figures: {run_dir / 'figures'} ({len(plot_sweep(run_dir))} files)")
-    except ValueError as err:  # RunLoadError: nothing to plot yet
-        print(f"no plot: {err}")
+        except ValueError as err:  # RunLoadError: an unreadable references file
+            print(f"no population figure: {err}")
 
 
 def _one_line(err: BaseException) -> str:
@@ -77,7 +82,7 @@ def main(cfg: DictConfig) -> None:
         sys.exit(EXIT_BAD_INPUT)
     print(f"run folder: {run_dir}")
     if spec.plot:
-        _plot(run_dir, spec.population)
+        _plot(run_dir, spec.seeds)
     if result.exit_code and not multirun:
         sys.exit(result.exit_code)
 

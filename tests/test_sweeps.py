@@ -1,9 +1,9 @@
 """End to end: the experiment configs, the smoke sweep through both launchers, its
 aggregation, and the notebook.
 
-One smoke sweep (joblib launcher, 12 runs) is shared by the aggregation, plotting and notebook
-tests; a second, narrower one (3 runs) goes through submitit's local executor, the code path
-of the SLURM launcher.
+One smoke sweep (joblib launcher, 6 populations of 2: 12 runs) is shared by the aggregation,
+plotting and notebook tests; a second, narrower one (3 populations) goes through submitit's
+local executor, the code path of the SLURM launcher.
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ def test_experiment_configs_define_the_paper_grids(experiment):
     env, dims, seeds = PAPER_GRIDS[experiment]
     assert sweep_grid(cfg) == sorted((env, k, a, s) for k in dims for a in ALGOS for s in seeds)
     assert cfg["hydra"]["sweep"]["dir"].startswith(f"sweeps/{experiment}_")
-    assert list(cfg["hydra"]["sweeper"]["params"])[0] == "seed"  # whole seeds first
+    assert "seed" not in cfg["hydra"]["sweeper"]["params"]  # one population per cell
+    assert (cfg["seed"], cfg["population"]) == (0, len(seeds))
     assert "joblib" in cfg["hydra"]["launcher"]["_target_"].lower()
     if experiment != "smoke":
         assert cfg["train"]["episodes"] == 200
@@ -100,6 +101,7 @@ def test_joblib_smoke_sweep_finds_every_run(smoke_sweep):
         assert run.path == smoke_sweep / f"pde_model/k{run.action_dim}/{run.algo}/seed{run.seed}"
         assert run.n_episodes == run.total_episodes
         assert (run.path / "learning_curve.png").is_file()
+        assert (run.path.parent / "figures" / "summary.md").is_file()  # the population's
 
 
 def test_smoke_sweep_figure_and_table(smoke_sweep, tmp_path):
@@ -117,11 +119,11 @@ def test_smoke_sweep_figure_and_table(smoke_sweep, tmp_path):
 
 
 def test_submitit_local_smoke_sweep_finds_every_run(tmp_path):
-    # the smoke grid narrowed to one action dim and seed: submitit starts every job at once
+    # the smoke grid narrowed to one action dim: submitit starts every job at once
     sweep_dir = tmp_path / "smoke_submitit"
-    run_sweep(sweep_dir, "hydra/launcher=local_submitit", "action_dim=4", "seed=0")
+    run_sweep(sweep_dir, "hydra/launcher=local_submitit", "action_dim=4")
     sweep = load_sweep(sweep_dir)
-    grid = {("pde_model", 4, a, 0) for a in ALGOS}
+    grid = {("pde_model", 4, a, s) for a in ALGOS for s in SEEDS}
     assert set(expected_grid(sweep_dir)) == grid
     assert sweep.skipped == [] and sweep.missing == []
     assert {(*r.cell, r.seed) for r in sweep.usable()} == grid

@@ -9,6 +9,9 @@ defaults:
   - override /env: pde_model
   - override /hydra/launcher: local
 
+seed: 0               # members seed .. seed + population - 1
+population: 30
+
 train:
   episodes: 200
   progress: false     # no tqdm bars from parallel workers
@@ -20,7 +23,6 @@ hydra:
   sweep:
     dir: sweeps/fig1_${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
-    params:
-      seed: range(0,30)  # outermost: a sweep cut short holds whole seeds of every cell
+    params:             # one population of 30 seeds per cell: 9 processes, 270 runs
       action_dim: 36,100,256
       algo: ddpg,ddpg_sep,ddpg_ad

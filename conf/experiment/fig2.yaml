@@ -10,6 +10,9 @@ defaults:
   - override /env: heat_invader
   - override /hydra/launcher: local
 
+seed: 0               # members seed .. seed + population - 1
+population: 50
+
 train:
   episodes: 200
   progress: false     # no tqdm bars from parallel workers
@@ -21,7 +24,6 @@ hydra:
   sweep:
     dir: sweeps/fig2_${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
-    params:
-      seed: range(0,50)  # outermost: a sweep cut short holds whole seeds of every cell
+    params:             # one population of 50 seeds per cell: 12 processes, 600 runs
       action_dim: 25,50,100,200
       algo: ddpg,ddpg_sep,ddpg_ad

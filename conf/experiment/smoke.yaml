@@ -1,6 +1,7 @@
 # @package _global_
 # Smoke test of the sweep machinery (CI, notebook): Figure 1's grid shape at toy size:
-# PDE Model on 2x2 and 3x3 grids, the three algorithms, 2 seeds, 3 episodes of 10 steps.
+# PDE Model on 2x2 and 3x3 grids, the three algorithms, 2 seeds (one population of 2 per
+# cell: 6 processes, 12 runs), 3 episodes of 10 steps.
 #   python -m pdrl.run -m +experiment=smoke && make figures
 defaults:
   - override /env: pde_model
@@ -11,6 +12,9 @@ env:
 
 algo:
   warmup_episodes: 1  # of 3 episodes (the per-env default, 5, is for 200-episode runs)
+
+seed: 0
+population: 2
 
 train:
   episodes: 3
@@ -24,6 +28,5 @@ hydra:
     dir: sweeps/smoke_${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
-      seed: 0,1
       action_dim: 4,9
       algo: ddpg,ddpg_sep,ddpg_ad

@@ -29,7 +29,9 @@ def actor_payload(
         "action_high": high,
         "descriptor_dim": descriptor_dim,
         "model": dataclasses.asdict(model),
-        "state_dict": {k: v.detach().cpu() for k, v in actor.module.state_dict().items()},
+        # copies: the weights may be views of a population's stacked tensors (torch.save
+        # would write the whole stack)
+        "state_dict": {k: v.detach().cpu().clone() for k, v in actor.module.state_dict().items()},
     }
 
 

@@ -15,12 +15,16 @@ single run ``seed=s_i``:
 What is batched: the env (one solver call per step for all ``N E`` envs), the evaluation (one
 rollout of ``N x eval_episodes`` envs on the same episodes), replay sampling (one gather of
 ``(N, B)`` per-member indices), Adam (one fused step over every member's parameters; Adam is
-elementwise, so it equals ``N`` Adams) and the soft target update (one ``foreach`` lerp). What
-is not: each member's networks run as their own modules, one after the other. Stacking their
-weights (``torch.func.stack_module_state`` + ``vmap`` of ``functional_call``) gives the same
-numbers but was measured slower on CPU (``benchmarks/bench_population.py``): at batch 64 the
-field critic's update is arithmetic-bound, and vmap's grouped convolutions and batched matmuls
-cost more than ``N`` plain calls.
+elementwise, so it equals ``N`` Adams) and the soft target update (one ``foreach`` lerp over
+the stacked weights). The networks: every member keeps its own modules, whose parameters are
+views of ``(N, *shape)`` stacked tensors (:class:`StackedWeights`), and
+``train.member_batching`` picks how they run. ``loop``: each member's modules, one member
+after the other. ``vmap``: one ``torch.func.vmap`` of ``functional_call`` over the stacked
+weights, so ``N`` small kernels become one larger one (the GPU's choice: there an update is
+bound by kernel launches). On CPU at batch 64 the field critic's update is bound by
+arithmetic, and vmap's batched matmuls and grouped convolutions cost more than ``N`` plain
+calls (``benchmarks/bench_population.py``), so ``auto`` picks ``loop`` there. Both give the
+same numbers up to float round-off.
 
 The DDPG update is written out (:class:`PopulationUpdater`) instead of TorchRL's ``DDPGLoss``:
 that loss owns one actor-critic pair and its own functional parameter copies, so ``N`` of them
@@ -46,7 +50,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
-from torch.func import functional_call
+from torch.func import functional_call, vmap
 from torchrl.envs import EnvBase
 
 from pdrl.agents import NoiseConfig, PopulationNoise, action_bounds, make_actor, make_critic
@@ -126,14 +130,51 @@ class PopulationReplay:
         return {key: value[rows, idx] for key, value in self.data.items()}
 
 
+class StackedWeights:
+    """The parameters of ``N`` modules of one architecture as ``(N, *shape)`` tensors.
+
+    Each module's parameter is a view of its slice (``module_i.p.data is tensors[p][i]``), so
+    the modules always hold the current weights (for checkpoints, ``actor.pt``, diagnostics)
+    whichever side an optimiser steps. ``trainable``: the stacked tensors require grad (the
+    ``vmap`` path optimises them; the ``loop`` path optimises the modules' parameters).
+    ``forward(*batched, shared=(), params=None)`` evaluates all ``N`` at once with ``vmap``:
+    each ``batched`` argument is ``(N, ...)``, each ``shared`` one goes to every member as it
+    is; ``params`` replaces :attr:`tensors` (e.g. detached views).
+    """
+
+    def __init__(self, modules: list[nn.Module], trainable: bool) -> None:
+        self.modules = modules
+        self.template = modules[0]
+        self.tensors: dict[str, torch.Tensor] = {}
+        for name, _ in modules[0].named_parameters():
+            data = torch.stack([m.get_parameter(name).detach() for m in modules])
+            for i, m in enumerate(modules):
+                m.get_parameter(name).data = data[i]
+            self.tensors[name] = data.requires_grad_(trainable)
+
+    def __call__(
+        self, *batched: torch.Tensor, shared: tuple = (), params: dict | None = None
+    ) -> torch.Tensor:
+        buffers = dict(self.template.named_buffers())
+
+        def one(weights, *args):
+            return functional_call(self.template, (weights, buffers), args)
+
+        dims = (0, *([0] * len(batched)), *([None] * len(shared)))
+        weights = self.tensors if params is None else params
+        return vmap(one, in_dims=dims)(weights, *batched, *shared)
+
+
 @dataclass
 class Population:
     """The live objects of ``N`` members (see :func:`build_population`).
 
     ``env``: ``N * envs_per_member`` rows, member ``i`` = rows ``[i E, (i + 1) E)``;
     ``eval_env``: ``N * eval_episodes`` rows (every member on the same episodes);
-    ``actors``/``critics`` and their targets: one TensorDict module per member;
-    ``alive[i]``: member ``i`` has not failed; ``failures[i]``: why it failed.
+    ``actors``/``critics`` and their targets: one module per member; ``weights``: their
+    :class:`StackedWeights` (``actor``, ``critic``, ``target_actor``, ``target_critic``);
+    ``batching``: ``loop`` | ``vmap`` (module docstring); ``alive[i]``: member ``i`` has not
+    failed; ``failures[i]``: why it failed.
     """
 
     seeds: list[int]
@@ -144,6 +185,8 @@ class Population:
     critics: list[TensorDictModule]
     target_actors: list[nn.Module]
     target_critics: list[nn.Module]
+    weights: dict[str, StackedWeights]
+    batching: str
     actor_optim: torch.optim.Optimizer
     critic_optim: torch.optim.Optimizer
     noise: PopulationNoise
@@ -185,6 +228,50 @@ class Population:
             return net(observation, self.descriptors)
         return net(observation)
 
+    def act_all(self, observation: torch.Tensor, target: bool = False) -> torch.Tensor:
+        """Every member's deterministic action ``(N, B, k)`` for fields ``(N, B, H, W)``, in
+        one vmap call."""
+        net = self.weights["target_actor" if target else "actor"]
+        return net(observation, shared=(self.descriptors,) if self.uses_descriptors else ())
+
+    def _optimised(self, which: str, i: int) -> tuple[torch.optim.Optimizer, list]:
+        optim = self.actor_optim if which == "actor" else self.critic_optim
+        w = self.weights[which]
+        if self.batching == "vmap":
+            return optim, list(w.tensors.values())
+        return optim, list(w.modules[i].parameters())
+
+    def optim_state(self, which: str, i: int) -> list[dict[str, torch.Tensor]]:
+        """Member ``i``'s slice of the Adam state of its ``actor`` or ``critic`` (``which``):
+        one dict per parameter, in module order, copied (the same under both batchings)."""
+        optim, tensors = self._optimised(which, i)
+        stacked = self.batching == "vmap"
+        return [
+            {
+                k: (v if k == "step" or not stacked else v[i]).detach().clone()
+                for k, v in optim.state[t].items()
+            }
+            for t in tensors
+        ]
+
+    def load_optim_state(self, which: str, i: int, state: list[dict[str, torch.Tensor]]) -> None:
+        """Put an :meth:`optim_state` back as member ``i``'s slice (``step`` is shared)."""
+        optim, tensors = self._optimised(which, i)
+        if len(state) != len(tensors):
+            raise ValueError(f"optimiser state of {len(state)} parameters, expected {len(tensors)}")
+        for t, entry in zip(tensors, state, strict=True):
+            if not entry:
+                continue
+            if self.batching != "vmap":
+                optim.state[t] = {k: v.to(t.device).clone() for k, v in entry.items()}
+                continue
+            slot = optim.state[t]
+            for k, v in entry.items():
+                if k == "step":
+                    slot[k] = v.to(t.device).clone()
+                else:
+                    slot.setdefault(k, torch.zeros_like(t))[i].copy_(v)
+
     def mid_action(self, rows: int) -> torch.Tensor:
         return ((self.low + self.high) / 2).expand(rows, -1)
 
@@ -216,13 +303,23 @@ def build_population(spec: RunSpec) -> Population:
     actors, critics = zip(*(_member_nets(spec, env, s) for s in seeds), strict=True)
     target_actors = [copy.deepcopy(a.module).requires_grad_(False) for a in actors]
     target_critics = [copy.deepcopy(c.module).requires_grad_(False) for c in critics]
+    stacked = spec.train.member_batching == "vmap"
+    weights = {
+        "actor": StackedWeights([a.module for a in actors], trainable=stacked),
+        "critic": StackedWeights([c.module for c in critics], trainable=stacked),
+        "target_actor": StackedWeights(target_actors, trainable=False),
+        "target_critic": StackedWeights(target_critics, trainable=False),
+    }
+
+    def trained(name: str) -> list[torch.Tensor]:
+        """What the optimiser steps: the stacked tensors (vmap) or the modules' parameters."""
+        if stacked:
+            return list(weights[name].tensors.values())
+        return [p for m in weights[name].modules for p in m.parameters()]
+
     fused = torch.device(spec.device).type in ("cpu", "cuda")
-    actor_optim = torch.optim.Adam(
-        [p for a in actors for p in a.parameters()], lr=spec.algo.actor_lr, fused=fused
-    )
-    critic_optim = torch.optim.Adam(
-        [p for c in critics for p in c.parameters()], lr=spec.algo.critic_lr, fused=fused
-    )
+    actor_optim = torch.optim.Adam(trained("actor"), lr=spec.algo.actor_lr, fused=fused)
+    critic_optim = torch.optim.Adam(trained("critic"), lr=spec.algo.critic_lr, fused=fused)
     frames = spec.horizon * per
     low, high = (b.to(spec.device) for b in action_bounds(env.action_spec))
     noise = spec.algo.noise
@@ -252,6 +349,8 @@ def build_population(spec: RunSpec) -> Population:
         critics=list(critics),
         target_actors=target_actors,
         target_critics=target_critics,
+        weights=weights,
+        batching=spec.train.member_batching,
         actor_optim=actor_optim,
         critic_optim=critic_optim,
         noise=exploration,
@@ -313,9 +412,12 @@ class PopulationPolicy(TensorDictModuleBase):
                 ]
             )
         else:
-            action = torch.stack(
-                [pop.act(i, obs[i]) if pop.alive[i] else pop.mid_action(rows) for i in range(n)]
-            )
+            if pop.batching == "vmap":
+                action = pop.act_all(obs)
+            else:
+                action = torch.stack(
+                    [pop.act(i, obs[i]) if pop.alive[i] else pop.mid_action(rows) for i in range(n)]
+                )
             if self.mode == "explore":
                 action = pop.noise(action, pop.generators)
         finite = torch.isfinite(action).flatten(1).all(1)
@@ -351,16 +453,17 @@ class PopulationUpdater:
     updates: int = 0
 
     def __post_init__(self) -> None:
-        pop = self.pop
-        # detached views of each critic's weights (they follow the in-place optimiser steps):
+        pop, w = self.pop, self.pop.weights
+        # detached views of the critics' weights (they follow the in-place optimiser steps):
         # the actor loss differentiates Q through the action only
         self._frozen = [
             {name: p.detach() for name, p in c.module.named_parameters()} for c in pop.critics
         ]
-        online = [*pop.actors, *pop.critics]
-        targets = [*pop.target_actors, *pop.target_critics]
-        self._online = [p.data for m in online for p in m.parameters()]
-        self._targets = [p.data for m in targets for p in m.parameters()]
+        self._frozen_stacked = {name: t.detach() for name, t in w["critic"].tensors.items()}
+        self._online = [t.detach() for k in ("actor", "critic") for t in w[k].tensors.values()]
+        self._targets = [
+            t for k in ("target_actor", "target_critic") for t in w[k].tensors.values()
+        ]
 
     def _samples(self, n: int):
         """Yield ``n`` minibatches ``{key: (N, B, ...)}``, drawn ``SAMPLE_CHUNK`` at a time.
@@ -378,7 +481,8 @@ class PopulationUpdater:
                 yield {key: v[:, i * size : (i + 1) * size] for key, v in big.items()}
 
     def _losses(self, i: int, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """Member ``i``'s critic and actor losses on its slice of ``batch`` (scalars)."""
+        """Member ``i``'s critic and actor losses on its slice of ``batch`` (scalars), through
+        its own modules (``loop``)."""
         pop = self.pop
         obs, action = batch["observation"][i], batch["action"][i]
         next_obs = batch[("next", "observation")][i]
@@ -392,6 +496,29 @@ class PopulationUpdater:
         q_policy = functional_call(critic, self._frozen[i], (obs, pop.act(i, obs)))
         return loss_value, -q_policy.mean()
 
+    def _stacked_losses(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """Every member's critic and actor losses ``(N,)`` in one vmap call each (``vmap``)."""
+        pop, critic = self.pop, self.pop.weights["critic"]
+        obs, action = batch["observation"], batch["action"]
+        next_obs = batch[("next", "observation")]
+        alive = 1.0 - batch[("next", "terminated")].float()
+        with torch.no_grad():
+            next_q = pop.weights["target_critic"](next_obs, pop.act_all(next_obs, target=True))
+            target = batch[("next", "reward")] + pop.gamma * alive * next_q
+        loss_value = (critic(obs, action) - target).square().mean(dim=(1, 2))
+        q_policy = critic(obs, pop.act_all(obs), params=self._frozen_stacked)
+        return loss_value, -q_policy.mean(dim=(1, 2))
+
+    def _all_losses(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(N,)`` critic and actor losses; a failed member's are 0 under ``loop`` (not
+        computed) and whatever they are under ``vmap`` (masked by the caller)."""
+        pop = self.pop
+        if pop.batching == "vmap":
+            return self._stacked_losses(batch)
+        zero = torch.zeros((), device=pop.device)
+        pairs = [self._losses(i, batch) if pop.alive[i] else (zero, zero) for i in range(pop.size)]
+        return torch.stack([v for v, _ in pairs]), torch.stack([a for _, a in pairs])
+
     def update(self, n: int, episode: int) -> tuple[list[float | None], list[float | None]]:
         """Run ``n`` updates; return each member's mean critic and actor loss (``None`` for a
         member that is failed at the end).
@@ -400,25 +527,22 @@ class PopulationUpdater:
         episode and the update) before the optimiser step, and leaves the sum.
         """
         pop, tm = self.pop, self.timings
-        size = pop.size
-        critic_sum = torch.zeros(size, device=pop.device)
-        actor_sum = torch.zeros(size, device=pop.device)
+        critic_sum = torch.zeros(pop.size, device=pop.device)
+        actor_sum = torch.zeros(pop.size, device=pop.device)
         clock = time.perf_counter
         samples = self._samples(n)
         for _ in range(n):
             t0 = clock()
             batch = next(samples)
             t1 = clock()
-            live = [i for i in range(size) if pop.alive[i]]
-            if not live:
+            if not any(pop.alive):
                 break
-            pairs = [self._losses(i, batch) for i in live]
-            values = torch.stack([v for v, _ in pairs])
-            actors = torch.stack([a for _, a in pairs])
+            values, actors = self._all_losses(batch)
             per_member = values + actors
-            finite = torch.isfinite(per_member)
-            if not bool(finite.all()):
-                for j in (~finite).nonzero().flatten().tolist():
+            live = torch.tensor(pop.alive, device=pop.device)
+            bad = live & ~torch.isfinite(per_member)
+            if bool(bad.any()):
+                for j in bad.nonzero().flatten().tolist():
                     try:
                         check_losses(
                             {"critic loss": values[j], "actor loss": actors[j]},
@@ -426,12 +550,12 @@ class PopulationUpdater:
                             self.updates + 1,
                         )
                     except Divergence as err:
-                        pop.fail(live[j], str(err))
-                per_member = torch.where(finite, per_member, torch.zeros_like(per_member))
+                        pop.fail(j, str(err))
+                live = live & ~bad
             pop.critic_optim.zero_grad(set_to_none=True)
             pop.actor_optim.zero_grad(set_to_none=True)
-            if bool(finite.any()):
-                per_member.sum().backward()
+            if any(pop.alive):
+                torch.where(live, per_member, 0.0).sum().backward()
             t2 = clock()
             pop.critic_optim.step()
             pop.actor_optim.step()
@@ -439,9 +563,8 @@ class PopulationUpdater:
             torch._foreach_lerp_(self._targets, self._online, pop.tau)
             t4 = clock()
             self.updates += 1
-            index = torch.tensor(live, device=pop.device)
-            critic_sum.index_add_(0, index, values.detach())
-            actor_sum.index_add_(0, index, actors.detach())
+            critic_sum += torch.where(live, values.detach(), 0.0)
+            actor_sum += torch.where(live, actors.detach(), 0.0)
             tm["sample"] += t1 - t0
             tm["loss_backward"] += t2 - t1
             tm["optimizer"] += t3 - t2

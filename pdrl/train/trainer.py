@@ -71,7 +71,14 @@ from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
-RESUME_FREE_KEYS = ("logger", "train.progress", "num_threads", "plot", "population")
+RESUME_FREE_KEYS = (
+    "logger",
+    "train.progress",
+    "num_threads",
+    "plot",
+    "population",
+    "train.member_batching",
+)
 REFERENCES_FILE = "references.json"
 """Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
 EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
@@ -142,20 +149,10 @@ def member_config(config: dict[str, Any], seed: int, population: int) -> dict[st
     return {**config, "seed": seed, "population": population}
 
 
-def _optim_slice(optim: torch.optim.Optimizer, module: torch.nn.Module) -> list[dict]:
-    """The Adam state of ``module``'s parameters (in order), as CPU-free copies."""
-    return [{k: v.detach().clone() for k, v in optim.state[p].items()} for p in module.parameters()]
-
-
-def _load_optim_slice(optim: torch.optim.Optimizer, module: torch.nn.Module, state: list) -> None:
-    params = list(module.parameters())
-    if len(state) != len(params):
-        raise ValueError(
-            f"optimiser state for {len(state)} parameters, the module has {len(params)}"
-        )
-    for p, entry in zip(params, state, strict=True):
-        if entry:
-            optim.state[p] = {k: v.to(p.device).clone() for k, v in entry.items()}
+def _owned(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """``state`` with every tensor copied into its own storage: a member's weights are views
+    of the population's stacked tensors, and ``torch.save`` of a view writes its whole base."""
+    return {k: v.detach().clone() for k, v in state.items()}
 
 
 class Trainer:
@@ -208,12 +205,12 @@ class Trainer:
             "env_steps": steps,
             "updates": upd.updates,
             "wall_time_s": wall,
-            "actor": p.actors[i].module.state_dict(),
-            "critic": p.critics[i].module.state_dict(),
-            "target_actor": p.target_actors[i].state_dict(),
-            "target_critic": p.target_critics[i].state_dict(),
-            "actor_optim": _optim_slice(p.actor_optim, p.actors[i]),
-            "critic_optim": _optim_slice(p.critic_optim, p.critics[i]),
+            "actor": _owned(p.actors[i].module.state_dict()),
+            "critic": _owned(p.critics[i].module.state_dict()),
+            "target_actor": _owned(p.target_actors[i].state_dict()),
+            "target_critic": _owned(p.target_critics[i].state_dict()),
+            "actor_optim": p.optim_state("actor", i),
+            "critic_optim": p.optim_state("critic", i),
             "noise": p.noise.state_dict(),
             "generator": p.generators[i].get_state(),
             "replay_chunks": episode,
@@ -225,8 +222,8 @@ class Trainer:
         p.critics[i].module.load_state_dict(state["critic"])
         p.target_actors[i].load_state_dict(state["target_actor"])
         p.target_critics[i].load_state_dict(state["target_critic"])
-        _load_optim_slice(p.actor_optim, p.actors[i], state["actor_optim"])
-        _load_optim_slice(p.critic_optim, p.critics[i], state["critic_optim"])
+        p.load_optim_state("actor", i, state["actor_optim"])
+        p.load_optim_state("critic", i, state["critic_optim"])
         p.generators[i].set_state(state["generator"])
 
     def _resume_point(self, live: list[Member]) -> tuple[int, dict[int, tuple[dict, Path]]]:
@@ -387,7 +384,9 @@ class Trainer:
                 self._store(batch, n, journals)
                 steps += frames
                 learn = n > spec.algo.warmup_episodes
-                sigma = p.noise.sigma if learn else None
+                sigma = p.noise.sigma if learn else None  # the scale episode n explored with
+                if learn:
+                    p.noise.step(frames)  # anneal by one episode before its updates
                 t1 = time.perf_counter()
                 losses = upd.update(n_updates, n) if learn else ([None] * p.size,) * 2
                 t_update = time.perf_counter() - t1
@@ -460,7 +459,7 @@ class Trainer:
         p = self.pop
         flat = batch.select(*REPLAY_KEYS).reshape(p.size, -1)
         for i, _ in self._live():
-            journals[i].write(n, flat[i].cpu())
+            journals[i].write(n, flat[i].clone().cpu())  # its own storage, not the batch's
         p.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
 
     def _record_failures(self) -> None:

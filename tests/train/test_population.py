@@ -169,3 +169,36 @@ def test_trainer_api_accepts_a_population(tmp_path):
     result = Trainer(validate_config(config), tmp_path, config).run()
     assert result.state == "completed" and result.run_dir == tmp_path
     assert "already complete" in Trainer(validate_config(config), tmp_path, config).run().message
+
+
+def test_vmap_batching_trains_the_same_members_and_resumes(population, tmp_path, monkeypatch):
+    """``train.member_batching=vmap`` (one vmap over the stacked weights: the GPU path) trains
+    the loop's members, also when killed mid-run and resumed (its Adam slices round-trip)."""
+    original = trainer_mod.save_checkpoint
+
+    def save(folder, state):
+        original(folder, state)
+        if state["episode"] == 3:
+            raise Kill
+
+    overrides = ("population=3", "seed=0", f"train.episodes={EPISODES}")
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", save)
+    with pytest.raises(Kill):
+        train(tmp_path, *overrides, "train.member_batching=vmap")
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", original)
+    assert train(tmp_path, *overrides, "train.member_batching=vmap").state == "completed"
+    for s in range(3):
+        vmapped, looped = _rewards(tmp_path / f"seed{s}"), _rewards(population / f"seed{s}")
+        assert len(vmapped) == EPISODES
+        for a, b in zip(vmapped, looped, strict=True):
+            assert abs(a - b) <= 1e-4 * abs(b), (s, vmapped, looped)
+
+
+def test_noise_anneals_from_the_first_learning_episode(tmp_path):
+    """sigma (the scale each episode explored with) falls linearly over anneal_episodes from
+    the first episode after the warm-up, then stays at sigma_end."""
+    overrides = ("train.episodes=6", "algo.noise.anneal_episodes=2", "algo.warmup_episodes=1")
+    train(tmp_path, *overrides, "algo.noise.sigma_init=0.5", "algo.noise.sigma_end=0.1")
+    sigma = [r["noise_sigma"] for r in read_metrics(tmp_path)]
+    assert sigma[0] == ""  # the warm-up explores with random actions
+    assert [float(x) for x in sigma[1:]] == pytest.approx([0.5, 0.3, 0.1, 0.1, 0.1])
