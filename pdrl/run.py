@@ -6,7 +6,8 @@ finished run, says so), then plots the run's learning curve (unless ``plot=false
 ``population=N`` trains the seeds ``seed .. seed+N-1`` in one process, each into
 ``runs/<env>/k<action_dim>/<algo>/seed<s>/`` (see :mod:`pdrl.train.trainer`), and plots their
 mean. Exit
-status (single run): 0 done, 1 diverged, 2 bad config or unwritable run folder (at start-up,
+status (single run): 0 done, 1 diverged, 2 bad config, a run folder in use by another
+process, or an unwritable run folder (at start-up,
 including Hydra's own composition and run-dir creation, or mid-run, e.g. disk full), 143
 stopped by SIGTERM (resumable). Every exit-2 failure prints one ``error: ...`` line on stderr
 (``HYDRA_FULL_ERROR=1`` adds the traceback). In a multirun (``-m``) a diverged or interrupted
@@ -30,10 +31,10 @@ from omegaconf.errors import OmegaConfBaseException
 
 from pdrl.config import ConfigError, validate_config
 from pdrl.train import Trainer
-from pdrl.train.rundir import unwritable_message
+from pdrl.train.rundir import RunFolderInUse, unwritable_message
 
 EXIT_BAD_INPUT = 2
-BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError)
+BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError, RunFolderInUse)
 
 
 def _plot(run_dir: Path, seeds: list[int]) -> None:
@@ -75,7 +76,7 @@ def main(cfg: DictConfig) -> None:
         if spec.num_threads is not None:
             torch.set_num_threads(spec.num_threads)
         result = Trainer(spec, run_dir, config).run()
-    except (ConfigError, OSError) as err:
+    except (ConfigError, OSError, RunFolderInUse) as err:
         if multirun:
             raise
         print(f"error: {_one_line(err)}", file=sys.stderr)

@@ -40,6 +40,7 @@ REQUIRED_KEYS = (
     "noise",
     "generator",
     "replay_chunks",
+    "config",  # the member's resume-relevant config, flattened (compared on resume)
 )
 
 

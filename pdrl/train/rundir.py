@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fcntl
 import io
 import json
 import math
@@ -92,6 +93,10 @@ def _format(value: float | int | None) -> str:
     return repr(float(value))  # shortest round-trip repr: bit-exact when read back
 
 
+class RunFolderInUse(RuntimeError):
+    """Another process holds the run folder's lock; the message names the folder and its pid."""
+
+
 class RunFolder:
     """Paths and writers of one run folder ``root`` (created if missing)."""
 
@@ -104,6 +109,37 @@ class RunFolder:
         self.checkpoint_prev = self.root / "checkpoint.prev.pt"
         self.actor = self.root / "actor.pt"
         self.replay = self.root / "replay"
+        self.lock_file = self.root / ".lock"
+        self._lock_fd: int | None = None
+
+    def lock(self) -> None:
+        """Take the folder's exclusive lock (``flock`` on ``.lock``, which records the pid) until
+        :meth:`unlock` or the end of the process; the OS drops the lock of a killed process, so
+        a leftover ``.lock`` never blocks. Raises :class:`RunFolderInUse` at once, naming the
+        holder's pid, when another process (or another open of this folder) holds it."""
+        if self._lock_fd is not None:
+            return
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.lock_file, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise RunFolderInUse(
+                f"run folder {self.root} is in use by another process (pid {holder}); wait "
+                "for it to finish, stop it, or use another run dir"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._lock_fd = fd
+
+    def unlock(self) -> None:
+        """Release :meth:`lock` (a no-op when not held)."""
+        if self._lock_fd is not None:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def check_writable(self) -> None:
         """Create the folder and prove a file can be written there; else ``OSError`` naming it."""

@@ -143,6 +143,11 @@ def _free(key: str) -> bool:
     return any(key == f or key.startswith(f + ".") for f in RESUME_FREE_KEYS)
 
 
+def _resume_relevant(config: dict[str, Any]) -> dict[str, Any]:
+    """The flattened config minus :data:`RESUME_FREE_KEYS`: what a checkpoint must match."""
+    return {k: v for k, v in sorted(_flatten(config).items()) if not _free(k)}
+
+
 def member_config(config: dict[str, Any], seed: int, population: int) -> dict[str, Any]:
     """The ``config.yaml`` of member ``seed``: the run's config with its own seed (and
     ``population`` kept, so the folder says how it was trained)."""
@@ -180,20 +185,17 @@ class Trainer:
         self.pop: Population | None = None
 
     # ---------------------------------------------------------------- preflight
-    def _check_resume_config(self, member: Member) -> None:
-        folder = member.folder
-        try:
-            saved = yaml.safe_load(folder.config.read_text()) or {}
-        except (OSError, yaml.YAMLError):
-            return
-        old, new = _flatten(saved), _flatten(member.config)
+    def _check_resume_config(self, member: Member, saved: dict, where: str) -> None:
+        """Raise :class:`ConfigError` when ``saved`` (a config, nested or flat) differs from the
+        member's in a key that matters for resuming, listing the keys (old -> new)."""
+        old, new = _flatten(saved), _resume_relevant(member.config)
         diff = sorted(k for k in set(old) | set(new) if not _free(k) and old.get(k) != new.get(k))
         if diff:
             shown = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:6])
             raise ConfigError(
-                f"run folder {folder.root} holds a run with a different config ({shown}); "
-                "resuming would mix two experiments. Use another run dir (hydra.run.dir=...) "
-                "or delete that folder"
+                f"run folder {member.folder.root} holds a run with a different config ({where}: "
+                f"{shown}); resuming would mix two experiments. Use another run dir "
+                "(hydra.run.dir=...) or delete that folder"
             )
 
     # ---------------------------------------------------------------- state
@@ -214,6 +216,7 @@ class Trainer:
             "noise": p.noise.state_dict(),
             "generator": p.generators[i].get_state(),
             "replay_chunks": episode,
+            "config": _resume_relevant(self.members[i].config),
         }
 
     def _restore_member(self, i: int, state: dict) -> None:
@@ -256,11 +259,27 @@ class Trainer:
 
     # ---------------------------------------------------------------- main loop
     def run(self) -> TrainResult:
+        """Train (or resume, or report complete) every member, holding each member folder's
+        lock throughout (:class:`~pdrl.train.rundir.RunFolderInUse` if another process has
+        one)."""
+        try:
+            for m in self.members:
+                m.folder.check_writable()
+                m.folder.lock()
+            return self._run()
+        finally:
+            for m in self.members:
+                m.folder.unlock()
+
+    def _run(self) -> TrainResult:
         spec, total = self.spec, self.spec.train.episodes
         for m in self.members:
-            m.folder.check_writable()
-            if m.folder.config.exists():
-                self._check_resume_config(m)
+            try:
+                saved = yaml.safe_load(m.folder.config.read_text()) or {}
+            except (OSError, yaml.YAMLError):
+                continue  # the checkpoints' own copy is checked below
+            if isinstance(saved, dict):
+                self._check_resume_config(m, saved, "config.yaml")
         statuses = [m.folder.read_status() or {} for m in self.members]
         if all(s.get("state") == "completed" and s.get("episode") == total for s in statuses):
             where = self.members[0].folder.root if len(self.members) == 1 else self.root
@@ -285,11 +304,14 @@ class Trainer:
             )
             print(msg)
             return TrainResult(self.root, "failed", 0, total, msg, EXIT_FAILED)
-        for m in live:
-            atomic_write_bytes(m.folder.config, yaml.safe_dump(m.config, sort_keys=False).encode())
 
         start, found = self._resume_point(live)
         states = {seed: state for seed, (state, _) in found.items()}
+        for m in live:  # config.yaml can be edited or deleted; the checkpoint's copy cannot
+            if start:
+                self._check_resume_config(m, states[m.seed]["config"], found[m.seed][1].name)
+        for m in live:
+            atomic_write_bytes(m.folder.config, yaml.safe_dump(m.config, sort_keys=False).encode())
         need_refs = [
             m for m in live if start == 0 or not (m.folder.root / REFERENCES_FILE).exists()
         ]

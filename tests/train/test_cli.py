@@ -111,3 +111,34 @@ def test_plot_false_skips_the_plot_and_the_run_folder_is_printed_once(tmp_path):
     assert proc.stdout.count("run folder:") == 1, proc.stdout
     assert "plot:" not in proc.stdout and not (tmp_path / "learning_curve.png").exists()
     assert json.loads((tmp_path / "status.json").read_text())["state"] == "completed"
+
+
+def test_a_second_process_on_the_run_folder_exits_2_naming_the_holder(tmp_path):
+    """The first writer holds the folder's lock (here: a process that takes it and waits)."""
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_LOCK, str(tmp_path)],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        proc = _run(tmp_path)
+        assert proc.returncode == 2, proc.stderr
+        lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+        assert len(lines) == 1 and f"in use by another process (pid {holder.pid})" in lines[0]
+        assert not (tmp_path / "metrics.csv").exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    assert _run(tmp_path).returncode == 0  # the OS released the killed holder's lock
+
+
+HOLD_LOCK = """
+import sys, time
+from pdrl.train.rundir import RunFolder
+RunFolder(sys.argv[1]).lock()
+print("locked", flush=True)
+time.sleep(300)
+"""

@@ -4,6 +4,8 @@ once and, with a checkpoint every episode, the curve of the uninterrupted run.""
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
 from train_helpers import TINY, actor_weights, compose_config, curve, read_metrics, train
@@ -12,6 +14,7 @@ import pdrl.train.checkpoint as ckpt_mod
 import pdrl.train.trainer as trainer_mod
 from pdrl.config import ConfigError, validate_config
 from pdrl.train import Trainer
+from pdrl.train.rundir import RunFolder, RunFolderInUse
 
 EPISODES = 6
 
@@ -197,5 +200,36 @@ def test_completed_run_says_so_and_does_nothing(reference, capsys):
 
 def test_resuming_with_a_different_config_is_refused(reference):
     config = compose_config(*TINY, f"train.episodes={EPISODES}", "algo.tau=0.01")
-    with pytest.raises(ConfigError, match=r"different config \(algo.tau: 0.005 -> 0.01\)"):
+    with pytest.raises(
+        ConfigError, match=r"different config \(config.yaml: algo.tau: 0.005 -> 0.01"
+    ):
         Trainer(validate_config(config), reference, config).run()
+
+
+def test_the_checkpoint_holds_the_config_when_config_yaml_is_lost(tmp_path, monkeypatch):
+    """config.yaml deleted or garbled after a kill: the checkpoint's own copy refuses a
+    resume with another learning rate (before: a silent resume that kept the old one)."""
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", _kill_checkpoint_at(3, before=False))
+    with pytest.raises(Kill):
+        train(tmp_path, f"train.episodes={EPISODES}")
+    monkeypatch.undo()
+    for damage in ("delete", "garble"):
+        if damage == "delete":
+            (tmp_path / "config.yaml").unlink()
+        else:
+            (tmp_path / "config.yaml").write_text("{{{ not yaml")
+        with pytest.raises(ConfigError, match=r"checkpoint.pt: algo.actor_lr: 0.0001 -> 0.01"):
+            train(tmp_path, f"train.episodes={EPISODES}", "algo.actor_lr=0.01")
+    assert train(tmp_path, f"train.episodes={EPISODES}").state == "completed"
+
+
+def test_a_second_writer_is_refused_at_once_naming_the_holder(tmp_path):
+    holder = RunFolder(tmp_path)
+    holder.lock()
+    try:
+        with pytest.raises(RunFolderInUse, match=rf"{tmp_path} is in use .*\(pid {os.getpid()}\)"):
+            train(tmp_path, f"train.episodes={EPISODES}")
+        assert not (tmp_path / "metrics.csv").exists()  # nothing was touched
+    finally:
+        holder.unlock()
+    assert train(tmp_path, "train.episodes=2").state == "completed"  # free again
