@@ -83,9 +83,8 @@ class CNNEncoder(_FieldEncoder):
 
     ``patch`` defaults to ``ceil(min(H, W) / 10)`` (5 for 50x50: a 10x10 map of ``channels``
     learned patch features, each patch 0.1 x 0.1 of the floor, as fine as the densest paper
-    layout's actuators). Measured on one CPU thread (batch 64, 50x50), forward+backward costs
-    0.9 ms, against 3.3 ms for a conventional 3-convolution stack of the same width: the
-    backward pass of small 3x3 convolutions dominates DDPG's update otherwise.
+    layout's actuators). One strided layer instead of a stack of 3x3 convolutions keeps the
+    backward pass, the larger part of a DDPG update, cheap on a CPU.
     """
 
     def __init__(

@@ -100,7 +100,7 @@ def _new_figure(n_panels: int) -> tuple[Figure, list]:
 def y_label(curve: Curve) -> str:
     """The y axis label of ``curve``'s metric, naming the smoothing window if any."""
     base = {
-        TRAIN_METRIC: "Mean Reward Per Episode",
+        TRAIN_METRIC: "Mean reward per step\n(training episodes)",
         EVAL_METRIC: "Mean reward per step\n(deterministic evaluation)",
     }.get(curve.metric, curve.metric)
     if curve.smooth > 1:
@@ -248,7 +248,7 @@ def plot_sweep(
 
 
 def plot_run(run_dir: str | os.PathLike) -> Path:
-    """Plot one run's train (and eval, where present) mean reward per episode.
+    """Plot one run's mean reward per step of each training episode (and of each evaluation).
 
     Writes ``<run_dir>/learning_curve.png`` and returns its path. Needs ``metrics.csv``;
     ``config.yaml`` only adds a title, ``references.json`` the reference controllers' lines

@@ -1,4 +1,5 @@
-"""pdrl environments: the paper's PDE Model and Heat Invader domains as batched TorchRL envs."""
+"""pdrl environments: the paper's PDE Model and Heat Invader domains as batched TorchRL envs,
+also registered as Gymnasium environments (:mod:`pdrl.envs.gym`)."""
 
 from __future__ import annotations
 
@@ -42,4 +43,16 @@ def make_env(
     return ENVS[name](action_dim, num_envs, device, seed, **overrides)
 
 
-__all__ = ["ENVS", "ENV_NAMES", "HeatInvaderEnv", "PDEModelEnv", "env_constants", "make_env"]
+from pdrl.envs.gym import GYM_IDS, register_envs  # noqa: E402 - needs make_env
+
+register_envs()  # gymnasium.make("pdrl/HeatInvader-v0", action_dim=...) and make_vec
+
+__all__ = [
+    "ENVS",
+    "ENV_NAMES",
+    "GYM_IDS",
+    "HeatInvaderEnv",
+    "PDEModelEnv",
+    "env_constants",
+    "make_env",
+]

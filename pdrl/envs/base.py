@@ -47,6 +47,8 @@ from pdrl.pde import ConvectionDiffusionSolver, FaceVelocity, Grid
 from pdrl.pde.solver import METHODS as SOLVER_METHODS
 
 _MASK64 = (1 << 64) - 1
+# tensordict's unchecked constructor (private; the checked public one if a release drops it)
+_new_tensordict = getattr(TensorDict, "_new_unsafe", TensorDict)
 
 
 def _splitmix64(x: int) -> int:
@@ -344,7 +346,7 @@ class FieldControlEnv(EnvBase):
         }
         if reward is not None:
             out["reward"] = reward
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+        return _new_tensordict(out, batch_size=self.batch_size, device=self.device)
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDict:
         mask = None if tensordict is None else tensordict.get("_reset", None)

@@ -21,7 +21,7 @@ from pdrl.pde.velocity import FaceVelocity, advection_stencil
 METHODS = ("exponential", "euler")
 DTYPES = (torch.float32, torch.float64)
 # CPU: bytes per field, chunk and thread (64 envs at 50 x 50 float32), so that a chunk's few work
-# fields stay in a core's L2 cache (fastest on a 2 MB-L2 Xeon; 32 or 128 envs: 5-20 % slower)
+# fields stay in a core's L2 cache (benchmarks/bench_pde.py times the batch sizes)
 CPU_CHUNK_BYTES = 640 * 1024
 
 
