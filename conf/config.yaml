@@ -33,11 +33,15 @@ train:
   eval_episodes: 5      # fixed-seed evaluation episodes (run as one batch)
   eval_seed: 1000003    # the same evaluation episodes for every run, seed and algorithm
   checkpoint_every: 1   # episodes between checkpoints (resume recomputes the ones after it)
+  restart: false        # true: start the run over instead of resuming it (deletes its metrics)
   member_batching: auto # a population's networks: loop (one member after the other) | vmap
                         # (one torch.func.vmap over stacked weights) | auto (vmap on cuda)
   progress: true        # tqdm bar over episodes
 
 hydra:
+  callbacks:
+    validate_sweep:     # a multirun checks every job's config before the first one starts
+      _target_: pdrl.sweep_check.ValidateSweep
   run:
     dir: runs/${env.name}/k${action_dim}/${algo.name}${pdrl_seed_dir:${seed},${population}}
   sweep:

@@ -81,6 +81,7 @@ class TrainSpec:
     checkpoint_every: int
     progress: bool
     member_batching: str = "loop"  # resolved: loop | vmap (see conf/config.yaml)
+    restart: bool = False  # start over a run folder that cannot be resumed
 
 
 @dataclass(frozen=True)
@@ -369,6 +370,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         checkpoint_every=r.int("train.checkpoint_every", low=1),
         progress=r.bool("train.progress"),
         member_batching=_member_batching(r, device),
+        restart=r.bool("train.restart", default=False),
     )
     if algo.warmup_episodes >= episodes:
         raise ConfigError(

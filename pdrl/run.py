@@ -7,7 +7,8 @@ finished run, says so), then plots the run's learning curve (unless ``plot=false
 ``runs/<env>/k<action_dim>/<algo>/seed<s>/`` (see :mod:`pdrl.train.trainer`), and plots their
 mean. Exit
 status (single run): 0 done, 1 diverged, 2 bad config, a run folder in use by another
-process, or an unwritable run folder (at start-up,
+process or that cannot be resumed exactly (``train.restart=true`` starts it over), or an
+unwritable run folder (at start-up,
 including Hydra's own composition and run-dir creation, or mid-run, e.g. disk full), 143
 stopped by SIGTERM (resumable). Every exit-2 failure prints one ``error: ...`` line on stderr
 (``HYDRA_FULL_ERROR=1`` adds the traceback). In a multirun (``-m``) a diverged or interrupted
@@ -30,11 +31,19 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pdrl.config import ConfigError, validate_config
+from pdrl.sweep_check import one_line
 from pdrl.train import Trainer
-from pdrl.train.rundir import RunFolderInUse, unwritable_message
+from pdrl.train.rundir import RunFolderInUse, Unresumable, unwritable_message
 
 EXIT_BAD_INPUT = 2
-BAD_INPUT = (HydraException, OmegaConfBaseException, ConfigError, OSError, RunFolderInUse)
+BAD_INPUT = (
+    HydraException,
+    OmegaConfBaseException,
+    ConfigError,
+    OSError,
+    RunFolderInUse,
+    Unresumable,
+)
 
 
 def _plot(run_dir: Path, seeds: list[int]) -> None:
@@ -56,14 +65,11 @@ def _plot(run_dir: Path, seeds: list[int]) -> None:
 
 
 def _one_line(err: BaseException) -> str:
-    """``err`` as one line: its message (and an OmegaConf cause's), whitespace collapsed; an
-    ``OSError`` naming a file (Hydra creating the run dir or writing ``.hydra/``) as such."""
+    """``err`` as one line (:func:`pdrl.sweep_check.one_line`); an ``OSError`` naming a file
+    (Hydra creating the run dir or writing ``.hydra/``) as such."""
     if isinstance(err, OSError) and err.filename is not None:
         return unwritable_message(err.filename, err)
-    text = str(err).split("Config search path:")[0]  # Hydra's list of its config folders
-    if isinstance(err.__cause__, OmegaConfBaseException):
-        text += f" ({err.__cause__})"
-    return " ".join(text.split())
+    return one_line(err)
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
@@ -76,13 +82,13 @@ def main(cfg: DictConfig) -> None:
         if spec.num_threads is not None:
             torch.set_num_threads(spec.num_threads)
         result = Trainer(spec, run_dir, config).run()
-    except (ConfigError, OSError, RunFolderInUse) as err:
+    except (ConfigError, OSError, RunFolderInUse, Unresumable) as err:
         if multirun:
             raise
         print(f"error: {_one_line(err)}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
     print(f"run folder: {run_dir}")
-    if spec.plot:
+    if spec.plot and result.state != "interrupted":  # a pre-empted job should exit at once
         _plot(run_dir, spec.seeds)
     if result.exit_code and not multirun:
         sys.exit(result.exit_code)

@@ -151,3 +151,18 @@ def test_notebook_executes_on_the_smoke_sweep(smoke_sweep, monkeypatch):
         if "image/png" in out.get("data", {})
     ]
     assert len(images) >= 2  # the sweep figure and the Heat Invader episodes
+
+
+def test_a_sweep_with_one_bad_job_fails_before_any_job_starts(tmp_path):
+    sweep_dir = tmp_path / "bad"
+    cmd = [sys.executable, "-m", "pdrl.run", "-m", "+experiment=smoke", "action_dim=4,0"]
+    cmd += ["seed=0,x", f"hydra.sweep.dir={sweep_dir}"]
+    env = os.environ | {"WANDB_MODE": "disabled"}
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error: sweep job")]
+    assert len(errors) == 9  # of 2 x 2 x 3 jobs, only action_dim=4 seed=0 is valid
+    assert any("action_dim=0 is invalid" in e for e in errors)
+    assert any("seed='x' is invalid" in e for e in errors)
+    assert "9 of 12 sweep jobs are invalid; nothing was started" in proc.stderr
+    assert not sweep_dir.exists()  # no sweep folder, no run folder

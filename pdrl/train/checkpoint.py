@@ -22,7 +22,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from pdrl.train.rundir import RunFolder, atomic_torch_save
+from pdrl.train.rundir import RunFolder, Unresumable, atomic_torch_save
 
 FORMAT = 2  # 2: one population member per folder (networks, targets, Adam slices, its RNG)
 REQUIRED_KEYS = (
@@ -109,10 +109,7 @@ class ReplayJournal:
             try:
                 raw = torch.load(path, map_location="cpu", weights_only=True)
             except Exception as err:  # noqa: BLE001
-                raise RuntimeError(
-                    f"replay chunk {path} needed to resume is unreadable ({err}); "
-                    "the run folder cannot be resumed exactly, start a new one"
-                ) from err
+                raise Unresumable(f"replay chunk {path} is unreadable ({err})") from err
             chunks.append(TensorDict.from_dict(raw, auto_batch_size=True, batch_dims=1))
         self.prune(count)
         return chunks

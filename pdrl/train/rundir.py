@@ -97,6 +97,16 @@ class RunFolderInUse(RuntimeError):
     """Another process holds the run folder's lock; the message names the folder and its pid."""
 
 
+class Unresumable(RuntimeError):
+    """A run folder's saved state cannot be resumed exactly (a lost replay chunk, metrics rows,
+    or every checkpoint corrupt); the message says what is wrong."""
+
+
+FAILURE_REASONS = ("diverged", "crashed", "unresumable")
+"""``status.json`` ``reason`` of a failed run: a divergence (a rerun would diverge again), any
+other exception (a rerun resumes), or a folder that cannot be resumed (``train.restart``)."""
+
+
 class RunFolder:
     """Paths and writers of one run folder ``root`` (created if missing)."""
 
@@ -151,10 +161,17 @@ class RunFolder:
             raise OSError(unwritable_message(self.root, err)) from err
 
     # ------------------------------------------------------------------ status
-    def write_status(self, state: str, episode: int, total: int, message: str = "") -> None:
+    def write_status(
+        self, state: str, episode: int, total: int, message: str = "", reason: str | None = None
+    ) -> None:
+        """``reason``: one of :data:`FAILURE_REASONS`, for ``state="failed"`` only."""
         if state not in STATES:
             raise ValueError(f"status state={state!r} is not one of {STATES}")
+        if (reason is not None) != (state == "failed") or reason not in (None, *FAILURE_REASONS):
+            raise ValueError(f"status reason={reason!r} does not fit state={state!r}")
         doc = {"state": state, "episode": episode, "total_episodes": total, "message": message}
+        if reason is not None:
+            doc["reason"] = reason
         atomic_write_bytes(self.status, (json.dumps(doc, indent=1) + "\n").encode(), durable=False)
 
     def read_status(self) -> dict[str, Any] | None:
@@ -168,8 +185,11 @@ class RunFolder:
         """Keep the header and the rows of episodes ``1..episodes`` (atomically rewritten)."""
         rows: list[list[str]] = []
         if self.metrics.exists():
-            with open(self.metrics, newline="") as f:
-                lines = list(csv.reader(f))
+            try:
+                with open(self.metrics, newline="") as f:
+                    lines = list(csv.reader(f))
+            except (OSError, UnicodeDecodeError, csv.Error) as err:
+                raise Unresumable(f"{self.metrics} is unreadable ({err})") from err
             header = tuple(lines[0]) if lines else ()
             # a folder written before the last columns existed has a prefix of the header
             old = header and header == METRICS_HEADER[: len(header)]
@@ -181,9 +201,8 @@ class RunFolder:
         kept = {int(r[0]): r for r in rows}  # last write of an episode wins
         missing = [e for e in range(1, episodes + 1) if e not in kept]
         if missing:
-            raise RuntimeError(
-                f"{self.metrics} lacks rows for checkpointed episodes {missing[:5]}...; "
-                "the run folder is inconsistent, start a new one"
+            raise Unresumable(
+                f"{self.metrics} lacks the rows of checkpointed episodes {missing[:5]}"
             )
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")

@@ -67,7 +67,7 @@ from pdrl.train.components import (
 from pdrl.train.diagnostics import DIAGNOSTIC_COLUMNS, credit_diagnostics
 from pdrl.train.guards import Divergence, StopFlag, check_batch
 from pdrl.train.loggers import ScalarLogger, make_logger
-from pdrl.train.rundir import RunFolder, atomic_torch_save, atomic_write_bytes
+from pdrl.train.rundir import RunFolder, Unresumable, atomic_torch_save, atomic_write_bytes
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
@@ -78,6 +78,7 @@ RESUME_FREE_KEYS = (
     "plot",
     "population",
     "train.member_batching",
+    "train.restart",
 )
 REFERENCES_FILE = "references.json"
 """Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
@@ -85,6 +86,7 @@ EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
 CRASHED = "crashed: "
 """Start of the status message of a run stopped by an exception other than a divergence (a
 full disk, a bug): unlike a diverged member, a crashed one is resumed by a rerun."""
+RESTART_HINT = "rerun with train.restart=true to start it over (its metrics are deleted)"
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -141,6 +143,14 @@ def _loggable(value: Any) -> bool:
 
 def _free(key: str) -> bool:
     return any(key == f or key.startswith(f + ".") for f in RESUME_FREE_KEYS)
+
+
+def _diverged(status: dict[str, Any]) -> bool:
+    """A failed ``status.json`` of a divergence (older files have no ``reason``)."""
+    reason = status.get("reason")
+    if reason is None:
+        return not str(status.get("message") or "").startswith(CRASHED)
+    return reason == "diverged"
 
 
 def _resume_relevant(config: dict[str, Any]) -> dict[str, Any]:
@@ -237,22 +247,42 @@ class Trainer:
             m.seed: {s["episode"]: (s, path) for s, path in load_checkpoints(m.folder)}
             for m in live
         }
+        for m in live:
+            files = [p for p in (m.folder.checkpoint, m.folder.checkpoint_prev) if p.exists()]
+            if files and not found[m.seed]:
+                raise Unresumable(f"every checkpoint of {m.folder.root} is corrupt or incomplete")
         common = set.intersection(*(set(v) for v in found.values())) if found else set()
+        if not common and any(found.values()):
+            lacking = [m.folder.root.name for m in live if not found[m.seed]]
+            raise Unresumable(
+                f"members {lacking} of {self.root} have no checkpoint of an episode the others have"
+            )
         if not common:
             return 0, {}
         start = max(common)
         return start, {seed: states[start] for seed, states in found.items()}
 
-    def _mark_failed(self, member: Member, message: str) -> None:
-        """Set ``status.json`` to failed; if even that write fails (disk full), say so on stderr."""
+    def _mark_failed(self, member: Member, message: str, reason: str) -> None:
+        """Set ``status.json`` to failed (``reason``: see
+        :data:`~pdrl.train.rundir.FAILURE_REASONS`); if even that write fails (disk full), say
+        so on stderr."""
+        total = self.spec.train.episodes
         try:
-            member.folder.write_status("failed", member.done, self.spec.train.episodes, message)
+            member.folder.write_status("failed", member.done, total, message, reason)
         except OSError as err:
             print(
                 f"could not mark the run failed in {member.folder.status} ({err}); "
                 "it still says 'running'",
                 file=sys.stderr,
             )
+
+    def _refuse(self, live: list[Member], err: Unresumable):
+        """Mark ``live`` failed (reason ``unresumable``) and raise: the folders cannot be
+        resumed exactly, and starting over would delete what they hold."""
+        message = f"cannot resume: {err}; {RESTART_HINT}"
+        for m in live:
+            self._mark_failed(m, message, "unresumable")
+        raise Unresumable(message) from err
 
     def _live(self) -> list[tuple[int, Member]]:
         return [(i, m) for i, m in enumerate(self.members) if self.pop.alive[i]]
@@ -292,8 +322,8 @@ class Trainer:
             message = s.get("message") or ""
             if s.get("state") == "completed" and s.get("episode") == total:
                 m.completed = True
-            elif s.get("state") == "failed" and not message.startswith(CRASHED):
-                m.previously_failed = message or "failed"  # it diverged: it would again
+            elif s.get("state") == "failed" and _diverged(s) and not spec.train.restart:
+                m.previously_failed = message or "failed"  # it would diverge again
                 m.done = int(s.get("episode") or 0)
         live = [m for m in self.members if m.trains]
         if not live:
@@ -305,7 +335,10 @@ class Trainer:
             print(msg)
             return TrainResult(self.root, "failed", 0, total, msg, EXIT_FAILED)
 
-        start, found = self._resume_point(live)
+        try:
+            start, found = (0, {}) if spec.train.restart else self._resume_point(live)
+        except Unresumable as err:
+            self._refuse(live, err)
         states = {seed: state for seed, (state, _) in found.items()}
         for m in live:  # config.yaml can be edited or deleted; the checkpoint's copy cannot
             if start:
@@ -325,13 +358,17 @@ class Trainer:
                 p.alive[i] = False  # done: trained no further, its folder left as it is
         journals = [ReplayJournal(m.folder) for m in self.members]
         if start:
-            self._restore(start, states, upd, journals if start < total else None)
+            try:
+                self._restore(start, states, upd, journals if start < total else None)
+            except Unresumable as err:
+                self._refuse(live, err)
             note = f"resumed from {found[live[0].seed][1].name} at episode {start}"
         else:
             for m, journal in zip(self.members, journals, strict=True):
-                if m.trains:
+                if m.trains:  # nothing of an earlier attempt may be resumed into this one
                     journal.prune(0)
-                    m.folder.metrics.unlink(missing_ok=True)
+                    for path in (m.folder.metrics, m.folder.checkpoint, m.folder.checkpoint_prev):
+                        path.unlink(missing_ok=True)
             note = "started"
         steps = states[live[0].seed]["env_steps"] if start else 0
         wall0 = states[live[0].seed]["wall_time_s"] if start else 0.0
@@ -352,7 +389,7 @@ class Trainer:
             raise
         except Exception as err:
             for _, m in self._live():
-                self._mark_failed(m, f"{CRASHED}{type(err).__name__}: {err}")
+                self._mark_failed(m, f"{CRASHED}{type(err).__name__}: {err}", "crashed")
             raise
         finally:
             for m in self.members:
@@ -492,7 +529,7 @@ class Trainer:
             if message is None or not m.trains:
                 continue
             m.previously_failed = message
-            self._mark_failed(m, message)
+            self._mark_failed(m, message, "diverged")
             where = "" if len(self.members) == 1 else f"{m.folder.root}: "
             print(f"run failed: {where}{message}")
 

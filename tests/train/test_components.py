@@ -50,6 +50,7 @@ def _filled(*overrides: str):
     return spec, pop
 
 
+@pytest.mark.filterwarnings("ignore:No target network updater")  # the targets are ours here
 def test_population_losses_equal_torchrl_ddpg_loss():
     """The written-out update is DDPGLoss with TD(0): same critic and actor losses, and the
     same gradients, on the same batch with the same networks."""

@@ -4,6 +4,8 @@ once and, with a checkpoint every episode, the curve of the uninterrupted run.""
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 
 import pytest
@@ -14,7 +16,7 @@ import pdrl.train.checkpoint as ckpt_mod
 import pdrl.train.trainer as trainer_mod
 from pdrl.config import ConfigError, validate_config
 from pdrl.train import Trainer
-from pdrl.train.rundir import RunFolder, RunFolderInUse
+from pdrl.train.rundir import RunFolder, RunFolderInUse, Unresumable
 
 EPISODES = 6
 
@@ -233,3 +235,43 @@ def test_a_second_writer_is_refused_at_once_naming_the_holder(tmp_path):
     finally:
         holder.unlock()
     assert train(tmp_path, "train.episodes=2").state == "completed"  # free again
+
+
+@pytest.mark.parametrize(
+    ("damage", "what"),
+    [
+        ("metrics", "lacks the rows of checkpointed episodes"),
+        ("chunk", "replay chunk .* is unreadable"),
+        ("checkpoints", "every checkpoint of .* is corrupt"),
+    ],
+)
+def test_a_folder_that_cannot_be_resumed_is_refused_until_restart(
+    tmp_path, monkeypatch, damage, what
+):
+    """One path for every unrecoverable resume: Unresumable (the CLI exits 2), status failed
+    with the reason and the way out, nothing deleted; ``train.restart=true`` starts over."""
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", _kill_checkpoint_at(3, before=False))
+    with pytest.raises(Kill):
+        train(tmp_path, f"train.episodes={EPISODES}")
+    monkeypatch.undo()
+    if damage == "metrics":
+        (tmp_path / "metrics.csv").unlink()
+    elif damage == "chunk":
+        (tmp_path / "replay" / "000002.pt").unlink()
+    else:
+        for path in (tmp_path / "checkpoint.pt", tmp_path / "checkpoint.prev.pt"):
+            path.write_bytes(b"garbage")
+    kept = sorted(p.name for p in tmp_path.iterdir())
+    warns = pytest.warns(UserWarning) if damage == "checkpoints" else contextlib.nullcontext()
+    with warns, pytest.raises(Unresumable, match=what):
+        train(tmp_path, f"train.episodes={EPISODES}")
+    state = json.loads((tmp_path / "status.json").read_text())
+    assert (state["state"], state["reason"]) == ("failed", "unresumable")
+    assert "train.restart=true" in state["message"] and "rerun to resume" not in state["message"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == kept
+    warns = pytest.warns(UserWarning) if damage == "checkpoints" else contextlib.nullcontext()
+    with warns, pytest.raises(Unresumable):  # a plain rerun is refused again
+        train(tmp_path, f"train.episodes={EPISODES}")
+    result = train(tmp_path, f"train.episodes={EPISODES}", "train.restart=true")
+    assert result.state == "completed"
+    assert [int(r["episode"]) for r in read_metrics(tmp_path)] == list(range(1, EPISODES + 1))
