@@ -23,6 +23,7 @@ from pdrl.agents.actors import DESCRIPTOR_FEATURES
 from pdrl.agents.critic import CRITIC_KINDS
 from pdrl.agents.encoders import ENCODER_KINDS
 from pdrl.agents.exploration import NOISE_KINDS
+from pdrl.envs.base import check_device
 
 LOGGER_NAMES = ("wandb", "csv", "none")
 MEMBER_BATCHING = ("auto", "loop", "vmap")
@@ -203,31 +204,12 @@ class _Reader:
         return found
 
 
-def check_device(device: object) -> str:
-    """``cpu`` | ``cuda`` | ``cuda:N`` | ``mps``, available on this machine; else ConfigError."""
-    allowed = "cpu, cuda, cuda:N (N < number of GPUs) or mps"
-    if not isinstance(device, str):
-        raise ConfigError(f"device={device!r} is invalid: allowed values are {allowed}")
+def _device(device: object) -> str:
+    """:func:`pdrl.envs.base.check_device` as a :class:`ConfigError`."""
     try:
-        dev = torch.device(device)
-    except (RuntimeError, ValueError):
-        raise ConfigError(f"device={device!r} is invalid: allowed values are {allowed}") from None
-    if dev.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ConfigError(
-                f"device={device!r} is invalid: no CUDA GPU is available on this machine "
-                "(torch.cuda.is_available() is False); use device=cpu"
-            )
-        if dev.index is not None and dev.index >= torch.cuda.device_count():
-            raise ConfigError(
-                f"device={device!r} is invalid: only {torch.cuda.device_count()} GPU(s) present"
-            )
-    elif dev.type == "mps":
-        if not torch.backends.mps.is_available():
-            raise ConfigError(f"device={device!r} is invalid: MPS is not available; use cpu")
-    elif dev.type != "cpu":
-        raise ConfigError(f"device={device!r} is invalid: allowed values are {allowed}")
-    return device
+        return check_device(device)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
 
 def _algo(r: _Reader) -> tuple[AlgoSpec, dict[str, Any]]:
@@ -345,7 +327,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
             f"seed={seed!r} is invalid with population={population}: the seeds seed .. "
             f"seed + population - 1 must be integers in [0, {MAX_SEED}]"
         )
-    device = check_device(r.raw("device"))
+    device = _device(r.raw("device"))
     threads = r.raw("num_threads", default=None)
     if threads is not None:
         threads = r.int("num_threads", low=1)

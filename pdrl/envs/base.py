@@ -79,6 +79,36 @@ def check_number(name: str, value: object, *, low: float | None = None, positive
     return value
 
 
+def check_device(device: object) -> str:
+    """``cpu`` | ``cuda`` | ``cuda:N`` | ``mps``, available on this machine (a ``str`` or a
+    ``torch.device``); else ValueError naming the value and what is allowed."""
+    allowed = "cpu, cuda, cuda:N (N < number of GPUs) or mps"
+    if isinstance(device, torch.device):
+        device = str(device)
+    if not isinstance(device, str):
+        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}")
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, ValueError):
+        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}") from None
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(
+                f"device={device!r} is invalid: no CUDA GPU is available on this machine "
+                "(torch.cuda.is_available() is False); use device=cpu"
+            )
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ValueError(
+                f"device={device!r} is invalid: only {torch.cuda.device_count()} GPU(s) present"
+            )
+    elif dev.type == "mps":
+        if not torch.backends.mps.is_available():
+            raise ValueError(f"device={device!r} is invalid: MPS is not available; use cpu")
+    elif dev.type != "cpu":
+        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}")
+    return device
+
+
 def check_int(name: str, value: object, *, low: int = 1) -> int:
     """Validate an integer constant (``>= low``)."""
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -172,6 +202,7 @@ class FieldControlEnv(EnvBase):
         layout: Layout | None,
         first_env_index: int,
     ) -> None:
+        device = check_device(device)
         num_envs = check_int("num_envs", num_envs)
         horizon = check_int("horizon", horizon)
         first_env_index = check_int("first_env_index", first_env_index, low=0)

@@ -246,3 +246,11 @@ def test_hydra_config_builds_the_env(name, k):
     defaults = make_env(name, k, num_envs=2, seed=0)  # the yaml restates the defaults
     assert (run(env, random_actions(env, 3)) == run(defaults, random_actions(env, 3))).all()
     check_env_specs(env)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a GPU")
+@pytest.mark.parametrize("device", ["cuda", "cuda:1", "tpu", 3])
+def test_an_unavailable_device_through_the_library_api_names_itself(device):
+    """make_env checks the device as the CLI does (before: torch's raw assertion)."""
+    with pytest.raises(ValueError, match=rf"device={device!r} is invalid"):
+        make_env("pde_model", 36, device=device)
