@@ -11,10 +11,10 @@ adapter, reward, action check or resets): the best any TorchRL env around this s
 so ideal/bare is the lower bound of env/bare (above ``1 + floor / bare``, because the solver
 runs slower on a fresh state between TorchRL calls than in a tight loop on hot inputs).
 
-A 2-thread OpenMP kernel stalls whenever the other core is busy, so on a shared machine use
-``--threads 1`` for stable numbers.
+Threads: 1 by default, as a training run uses (a 2-thread OpenMP kernel also stalls whenever
+the other core is busy on a shared machine).
 
-    python benchmarks/bench_envs.py [--device cuda] [--threads 1] [--steps 50] [--repeats 5]
+    python benchmarks/bench_envs.py [--device cuda] [--threads 2] [--steps 50] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -134,11 +134,10 @@ def main() -> None:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--steps", type=int, default=50)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: all)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (1: as training)")
     parser.add_argument("--num-envs", type=int, nargs="*", default=[1, 64, 256])
     args = parser.parse_args()
-    if args.threads is not None:
-        torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.threads)
     print(
         f"device={args.device}  torch threads={torch.get_num_threads()}  "
         f"best of {args.repeats} x {args.steps} steps"

@@ -3,9 +3,8 @@
 Prints one table: env-steps/s of ``ConvectionDiffusionSolver`` (50 x 50, 1/Pe = 0.01, env dt 0.1,
 circulation fan at peak 0.5 switched on, moving Gaussian invader + random per-env actuator
 source) for batch 1, 16, 256, 1024 and both methods, each with 1 CPU thread and with all of
-torch's threads (and on CUDA when available); the ratio to FiPy's single-env step rate (the
-paper's solver, the same equation and dt, measured in the same run) for the faster thread
-count of each row; and the achieved rates against two rooflines measured in the same run:
+torch's threads (and on CUDA when available), and the achieved rates against two rooflines
+measured in the same run:
 
 - memory: one env step must at least read ``T`` and ``S`` and write ``T_next``, i.e.
   ``3 * H * W * itemsize`` bytes (30 kB in float32 at 50 x 50), against the copy bandwidth of a
@@ -14,8 +13,12 @@ count of each row; and the achieved rates against two rooflines measured in the 
 - compute (exponential method): the dense eigenbasis products, 3 transforms of
   ``2 H W (H + W)`` flops each per env step (1.5 MFLOP), against a large square float32 GEMM.
 
-The last line is the verdict against issue 2's target: >= 1000x FiPy at batch 256 (exponential
-method, CPU, the faster of the measured thread counts).
+Ratios to FiPy come from a second, interleaved measurement (:func:`interleaved`): for batch 1,
+30 and 256, each repeat times FiPy's step, the bare solver's step and the whole env's step
+(``HeatInvaderEnv.step`` with k=100 actuators: adapter, solver, reward, fan switch, TensorDict
+I/O) one after the other, on one thread; the table gives min and median of the per-repeat
+ratios. The last line is the verdict against issue 2's target, >= 1000x FiPy at batch 256,
+for the env (the median ratio).
 
 Usage: ``python benchmarks/bench_pde.py [--quick] [--threads 1,2]``.  Timings take the best of
 many short repeats (the machine may be shared with other jobs; a multi-thread OpenMP kernel
@@ -23,6 +26,7 @@ stalls whenever any of its cores is taken, which is why 1 thread is measured too
 """
 
 import argparse
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -96,19 +100,53 @@ def solver_rate(method: str, batch: int, device: str, quick: bool) -> tuple[floa
     return batch * calls / seconds, solver.substeps
 
 
-def fipy_rate(quick: bool) -> float:
-    """FiPy single-env steps/s on the same problem (implicit Euler, env dt)."""
+def interleaved(repeats: int, quick: bool) -> dict[int, dict[str, list[float]]]:
+    """Per batch: the per-repeat ratios ``solver / FiPy`` and ``env / FiPy`` of env-steps/s,
+    FiPy, the solver and the env timed back to back in each repeat, one torch thread."""
+    from pdrl.envs import make_env
+
+    torch.set_num_threads(1)
     sim = hi.FipyHeatInvader()
     sources = [hi.source_midpoint(k, hi.ENV_DT).numpy() for k in range(3)]
-    steps = 10 if quick else 40
+    fipy_steps = 5 if quick else 20
+    grid = hi.grid()
+    out: dict[int, dict[str, list[float]]] = {}
+    cases = {}
+    for batch in (1, 30, 256):
+        solver = ConvectionDiffusionSolver(
+            grid, hi.DIFFUSIVITY, hi.ENV_DT, "neumann", hi.fan(torch.float32)
+        )
+        gen = torch.Generator().manual_seed(0)
+        source = hi.invader_source(1.0, torch.float32) - 0.5 * torch.rand(
+            batch, *grid.shape, generator=gen
+        )
+        T, fan_on = torch.zeros(batch, *grid.shape), torch.ones(batch)
+        env = make_env("heat_invader", 100, num_envs=batch, seed=0)
+        td = env.reset()
+        action = -0.5 * torch.rand(batch, 100, generator=gen)
+
+        def env_step(env=env, td=td, action=action) -> None:
+            td.set("action", action)
+            env.step(td)  # TorchRL's public step, as a rollout calls it
+
+        cases[batch] = (lambda s=solver, T=T, src=source, f=fan_on: s(T, src, f), env_step)
+        out[batch] = {"solver": [], "env": []}
     sim.step(sources[0], hi.ENV_DT)
-    best = float("inf")
-    for _ in range(3 if quick else 5):
-        start = time.perf_counter()
-        for k in range(steps):
-            sim.step(sources[k % 3], hi.ENV_DT)
-        best = min(best, time.perf_counter() - start)
-    return steps / best
+    for _ in range(repeats):
+        for batch, (solver_step, env_step) in cases.items():
+            start = time.perf_counter()
+            for k in range(fipy_steps):
+                sim.step(sources[k % 3], hi.ENV_DT)
+            fipy = fipy_steps / (time.perf_counter() - start)
+            calls = max(2, (50 if quick else 200) // batch)
+            for name, fn in (("solver", solver_step), ("env", env_step)):
+                fn()
+                start = time.perf_counter()
+                for _ in range(calls):
+                    fn()
+                rate = batch * calls / (time.perf_counter() - start)
+                out[batch][name].append(rate / fipy)
+    return out
 
 
 def measure(device: str, threads: list[int], quick: bool) -> list[dict]:
@@ -140,13 +178,13 @@ def best_run(row: dict) -> tuple[int | str, tuple[float, float, float]]:
     return max(row["runs"].items(), key=lambda item: item[1][0])
 
 
-def print_table(rows: list[dict], threads: list[int], fipy: float) -> None:
-    """The table: per-thread rates, then the best one against FiPy and the two rooflines."""
+def print_table(rows: list[dict], threads: list[int]) -> None:
+    """The table: per-thread rates, then the best one against the two rooflines."""
     bytes_per_step = 3 * hi.N_CELLS**2 * torch.tensor([], dtype=torch.float32).element_size()
     rate_cols = " ".join(f"{f'{t} thr/s':>9}" for t in threads)
     print(
         f"{'device':6} {'method':11} {'batch':>5} {'substeps':>8} {rate_cols} {'best':>5} "
-        f"{'steps/s':>9} {'x FiPy':>7} {'GB/s':>6} {'of copy':>7} {'GFLOP/s':>7} {'of GEMM':>7}"
+        f"{'steps/s':>9} {'GB/s':>6} {'of copy':>7} {'GFLOP/s':>7} {'of GEMM':>7}"
     )
     for row in rows:
         label, (rate, bandwidth, peak) = best_run(row)
@@ -158,21 +196,23 @@ def print_table(rows: list[dict], threads: list[int], fipy: float) -> None:
         gemm = f"{flops / 1e9:7.1f} {flops / peak:7.1%}" if flops else f"{'-':>7} {'-':>7}"
         print(
             f"{row['device']:6} {row['method']:11} {row['batch']:5d} {row['substeps']:8d} "
-            f"{rates} {label:>5} {rate:9.0f} {rate / fipy:7.0f} {rate * bytes_per_step / 1e9:6.2f} "
+            f"{rates} {label:>5} {rate:9.0f} {rate * bytes_per_step / 1e9:6.2f} "
             f"{rate * bytes_per_step / bandwidth:7.1%} {gemm}"
         )
 
 
-def verdict(rows: list[dict], fipy: float) -> str:
-    """One line: the target row's best ratio against the 1000x target."""
-    key = ("cpu", "exponential", TARGET_BATCH)
-    row = next(r for r in rows if (r["device"], r["method"], r["batch"]) == key)
-    label, (rate, _, _) = best_run(row)
-    ratio = rate / fipy
+def print_interleaved(ratios: dict[int, dict[str, list[float]]]) -> str:
+    """The interleaved ratio table; returns the verdict line (env, batch 256, median)."""
+    print("interleaved, 1 thread: env-steps/s relative to FiPy's single env (min / median)")
+    print(f"{'batch':>5} {'solver / FiPy':>18} {'env / FiPy':>18}")
+    for batch, r in ratios.items():
+        cols = [f"{min(r[k]):8.0f} / {statistics.median(r[k]):7.0f}" for k in ("solver", "env")]
+        print(f"{batch:5d} {cols[0]:>18} {cols[1]:>18}")
+    ratio = statistics.median(ratios[TARGET_BATCH]["env"])
     outcome = "MEETS" if ratio >= TARGET_RATIO else "MISSES"
     return (
-        f"verdict: batch {TARGET_BATCH}, exponential, CPU, best with {label} thread(s): "
-        f"{rate:.0f} env-steps/s = {ratio:.0f}x FiPy -> {outcome} the {TARGET_RATIO:.0f}x target"
+        f"verdict: the env at batch {TARGET_BATCH} (1 thread, interleaved median) is {ratio:.0f}x "
+        f"FiPy -> {outcome} the {TARGET_RATIO:.0f}x target"
     )
 
 
@@ -187,21 +227,19 @@ def main() -> None:
     args = parser.parse_args()
     threads = sorted({int(t) for t in args.threads.split(",")})
     default_threads = torch.get_num_threads()
-    fipy = fipy_rate(args.quick)
-    print(
-        f"torch {torch.__version__}, {default_threads} CPU threads by default; "
-        f"FiPy (dt={hi.ENV_DT}, single env): {fipy:.1f} steps/s"
-    )
+    print(f"torch {torch.__version__}, {default_threads} CPU threads by default")
     rows = measure("cpu", threads, args.quick)
     torch.set_num_threads(default_threads)
     if torch.cuda.is_available():
         rows += measure("cuda", [default_threads], args.quick)
-    print_table(rows, threads, fipy)
+    print_table(rows, threads)
     print(
         "GB/s: compulsory traffic (read T and S, write T_next: 30 kB per env step) vs a 64 MiB "
         "copy; GFLOP/s: eigenbasis products (1.5 MFLOP per env step) vs a 1024^2 float32 GEMM"
     )
-    print(verdict(rows, fipy))
+    line = print_interleaved(interleaved(3 if args.quick else 7, args.quick))
+    torch.set_num_threads(default_threads)
+    print(line)
 
 
 if __name__ == "__main__":
