@@ -22,7 +22,7 @@ CPU; what distinguishes ``ddpg_sep`` from ``ddpg`` (whose head hidden layer is s
 actions) is that no parameter after the encoder is shared between action dimensions, so the
 gradient of action ``i`` with respect to head network ``j != i`` is zero. The per-network
 width ``m_sep`` (``algo.sep_hidden``) is smaller than ``m``: the ensemble has ``k * m_sep`` hidden
-units in total (4096 at ``k = 256``), and its cost grows as ``k * h * m_sep``.
+units in total (2048 at ``k = 256`` with the default 8), and its cost grows as ``k * h * m_sep``.
 """
 
 from __future__ import annotations

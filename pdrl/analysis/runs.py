@@ -1,6 +1,6 @@
 """Load the run folders of a sweep from disk, tolerating incomplete, failed and corrupt runs.
 
-A run folder (see the run-folder contract in the notes) is any directory that holds a
+A run folder (its contract: :mod:`pdrl.train.trainer` and README) is any directory holding a
 ``config.yaml`` next to a ``metrics.csv`` or a ``status.json``; a sweep is a directory tree of
 them (``<sweep>/<env>/k<action_dim>/<algo>/seed<seed>/``). Loading never raises on a bad run:
 a folder whose files cannot be read is returned as a :class:`Skipped` entry with the reason,
