@@ -100,6 +100,7 @@ def test_joblib_smoke_sweep_finds_every_run(smoke_sweep):
     for run in sweep.runs:
         assert run.path == smoke_sweep / f"pde_model/k{run.action_dim}/{run.algo}/seed{run.seed}"
         assert run.n_episodes == run.total_episodes
+        assert run.population == len(SEEDS)  # the members share their process's wall time
         assert (run.path / "learning_curve.png").is_file()
         assert (run.path.parent / "figures" / "summary.md").is_file()  # the population's
 

@@ -230,9 +230,13 @@ def final_performance(
 
 
 def _run_time(run: Run) -> float:
-    """Wall-clock seconds the run has trained (its last ``wall_time_s``), NaN if unknown."""
+    """Process seconds spent on the run: its last ``wall_time_s`` (the training process's
+    wall-clock time) over the members of its population, which share that process; NaN if
+    unknown."""
     times = run.metrics.get("wall_time_s")
-    return float(times[-1]) if times is not None and len(times) else float("nan")
+    if times is None or not len(times):
+        return float("nan")
+    return float(times[-1]) / run.population
 
 
 def panel_references(

@@ -218,8 +218,10 @@ def write_summary(
         f"of them count).{ref_note}\n\n{eval_table}\n"
         f"## Credit assignment (deterministic evaluation)\n\n"
         f"{diagnostics_markdown(diagnostics, last_evals)}\n"
-        f"## Training time\n\nMean wall-clock time per run; {format_duration(total_s)} of "
-        f"run time in all for the runs above.\n\n{run_time_markdown(rows)}\n"
+        f"## Training time\n\nMean process time per run (the wall-clock time of the process "
+        f"that trained it, divided among the members of its seed population); "
+        f"{format_duration(total_s)} of process time in all for the runs above.\n\n"
+        f"{run_time_markdown(rows)}\n"
         f"## Runs left out\n\n{excluded_markdown(excluded, sweep.root)}"
     )
     summary_csv = out_dir / "summary.csv"

@@ -100,6 +100,9 @@ class Run:
     notes: tuple[str, ...] = ()
     references: References | None = None
     """The run folder's ``references.json`` (None when absent or unreadable, see ``notes``)."""
+    population: int = 1
+    """Members of the process that trained it (``population`` in ``config.yaml``); they share
+    its ``wall_time_s``."""
 
     @property
     def cell(self) -> CellKey:
@@ -280,7 +283,10 @@ def load_run(run_dir: str | os.PathLike) -> Run:
     starting), so it is listed rather than silently ignored.
     """
     run_dir = Path(run_dir)
-    env, action_dim, algo, seed = _run_identity(read_config(run_dir))
+    config = read_config(run_dir)
+    env, action_dim, algo, seed = _run_identity(config)
+    population = config.get("population", 1)
+    population = population if isinstance(population, int) and population >= 1 else 1
     state, total, message = _read_status(run_dir)
     metrics_path = run_dir / "metrics.csv"
     if metrics_path.exists():
@@ -298,7 +304,18 @@ def load_run(run_dir: str | os.PathLike) -> Run:
         except RunLoadError as err:
             notes = (*notes, f"references ignored: {err}")
     return Run(
-        run_dir, env, action_dim, algo, seed, state, total, message, metrics, notes, references
+        run_dir,
+        env,
+        action_dim,
+        algo,
+        seed,
+        state,
+        total,
+        message,
+        metrics,
+        notes,
+        references,
+        population,
     )
 
 
