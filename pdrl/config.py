@@ -5,7 +5,9 @@ Every user-facing key is checked against its type and range or choices; a bad on
 allowed. Unknown keys (typos such as ``+train.episode=5``) are errors too. The env's own
 constants and ``action_dim`` are checked by the env itself: :func:`validate_config` builds
 one env (a few milliseconds) and re-raises its complaint with the env name attached. The
-whole check takes well under a second.
+whole check takes well under a second. Importing this module does not import torch: every
+check that needs it (the device, the env) comes after the pure-Python ones, so a bad value
+of those is reported before torch is loaded.
 """
 
 from __future__ import annotations
@@ -13,17 +15,21 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
 from omegaconf import OmegaConf
 
-from pdrl.agents import ALGO_NAMES, ModelConfig
-from pdrl.agents.actors import DESCRIPTOR_FEATURES
-from pdrl.agents.critic import CRITIC_KINDS
-from pdrl.agents.encoders import ENCODER_KINDS
-from pdrl.agents.exploration import NOISE_KINDS
-from pdrl.envs.base import check_device
+from pdrl.names import (
+    ALGO_NAMES,
+    CRITIC_KINDS,
+    DESCRIPTOR_FEATURES,
+    ENCODER_KINDS,
+    ENV_NAMES,
+    NOISE_KINDS,
+)
+
+if TYPE_CHECKING:
+    from pdrl.agents import ModelConfig
 
 LOGGER_NAMES = ("wandb", "csv", "none")
 MEMBER_BATCHING = ("auto", "loop", "vmap")
@@ -206,6 +212,8 @@ class _Reader:
 
 def _device(device: object) -> str:
     """:func:`pdrl.envs.base.check_device` as a :class:`ConfigError`."""
+    from pdrl.envs.base import check_device
+
     try:
         return check_device(device)
     except ValueError as err:
@@ -271,16 +279,23 @@ def _logger(r: _Reader) -> dict[str, Any]:
     return out
 
 
-def _env(
-    r: _Reader, action_dim: int, initial_action: float | None
-) -> tuple[str, dict[str, Any], int]:
-    from pdrl.envs import ENV_NAMES, make_env
-
+def _env_keys(r: _Reader) -> tuple[str, dict[str, Any]]:
+    """``env.name`` and the env's constants (checked by the env itself, :func:`_env_horizon`)."""
     env_cfg = r.raw("env")
     if not isinstance(env_cfg, Mapping):
         raise ConfigError(f"env={env_cfg!r} is invalid: expected an env config group")
     name = r.choice("env.name", ENV_NAMES)
-    constants = {k: v for k, v in env_cfg.items() if k != "name"}
+    r.read.add("env")
+    return name, {k: v for k, v in env_cfg.items() if k != "name"}
+
+
+def _env_horizon(
+    name: str, constants: dict[str, Any], action_dim: int, initial_action: float | None
+) -> int:
+    """Build the env once (it checks its constants and ``action_dim``); returns its horizon
+    and checks ``model.initial_action`` against its action bounds."""
+    from pdrl.envs import make_env
+
     try:
         env = make_env(name, action_dim, num_envs=1, device="cpu", seed=0, **constants)
     except (ValueError, TypeError) as err:
@@ -293,8 +308,7 @@ def _env(
             f"model.initial_action={initial_action!r} is invalid: must lie strictly inside "
             f"{name}'s action bounds ({low}, {high})"
         )
-    r.read.add("env")
-    return name, constants, horizon
+    return horizon
 
 
 def _initial_action(r: _Reader) -> float | None:
@@ -305,11 +319,12 @@ def _initial_action(r: _Reader) -> float | None:
     return r.float("model.initial_action")
 
 
-def _member_batching(r: _Reader, device: str) -> str:
-    """``train.member_batching`` resolved: ``auto`` is ``vmap`` on CUDA, else ``loop``."""
+def _member_batching(r: _Reader, device: object) -> str:
+    """``train.member_batching`` resolved: ``auto`` is ``vmap`` on CUDA, else ``loop``
+    (``device`` as configured, checked later)."""
     value = r.choice("train.member_batching", MEMBER_BATCHING, default="auto")
     if value == "auto":
-        return "vmap" if torch.device(device).type == "cuda" else "loop"
+        return "vmap" if str(device).split(":")[0] == "cuda" else "loop"
     return value
 
 
@@ -327,12 +342,12 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
             f"seed={seed!r} is invalid with population={population}: the seeds seed .. "
             f"seed + population - 1 must be integers in [0, {MAX_SEED}]"
         )
-    device = _device(r.raw("device"))
+    device = r.raw("device")  # checked last (needs torch)
     threads = r.raw("num_threads", default=None)
     if threads is not None:
         threads = r.int("num_threads", low=1)
     algo, extra = _algo(r)
-    model = ModelConfig(
+    model = dict(
         encoder=r.choice("model.encoder", ENCODER_KINDS),
         hidden=r.int("model.hidden", low=1),
         encoder_layers=r.int("model.encoder_layers", low=1),
@@ -361,13 +376,18 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         )
     logger = _logger(r)
     plot = r.bool("plot", default=True)
-    env_name, constants, horizon = _env(r, action_dim, model.initial_action)
+    env_name, constants = _env_keys(r)
     unknown = r.unknown_keys(skip=("hydra",))
     if unknown:
         raise ConfigError(
             f"unknown config key(s) {unknown}: not used by pdrl (check the spelling; "
             "see conf/config.yaml and conf/algo/*.yaml for the allowed keys)"
         )
+    # the checks that need torch: the device, then the env itself
+    from pdrl.agents import ModelConfig
+
+    device = _device(device)
+    horizon = _env_horizon(env_name, constants, action_dim, model["initial_action"])
     return RunSpec(
         env_name=env_name,
         env_constants=constants,
@@ -375,7 +395,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         seed=seed,
         device=device,
         num_threads=threads,
-        model=model,
+        model=ModelConfig(**model),
         algo=algo,
         train=train,
         logger=logger,

@@ -23,7 +23,6 @@ import traceback
 from pathlib import Path
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException
 from hydra.types import RunMode
@@ -31,9 +30,8 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pdrl.config import ConfigError, validate_config
+from pdrl.errors import RunFolderInUse, Unresumable, unwritable_message
 from pdrl.sweep_check import one_line
-from pdrl.train import Trainer
-from pdrl.train.rundir import RunFolderInUse, Unresumable, unwritable_message
 
 EXIT_BAD_INPUT = 2
 BAD_INPUT = (
@@ -79,6 +77,10 @@ def main(cfg: DictConfig) -> None:
     config = OmegaConf.to_container(cfg, resolve=True)
     try:
         spec = validate_config(config)
+        import torch  # after the config is known good: a bad key answers without it
+
+        from pdrl.train import Trainer
+
         if spec.num_threads is not None:
             torch.set_num_threads(spec.num_threads)
         result = Trainer(spec, run_dir, config).run()

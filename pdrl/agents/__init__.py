@@ -1,11 +1,12 @@
 """Encoders, the paper's three actors (ddpg, ddpg_sep, ddpg_ad), the critic and noise."""
 
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
-from pdrl.agents.critic import CRITIC_KINDS, ConcatCritic, FieldCritic
+from pdrl.agents.critic import ConcatCritic, FieldCritic
 from pdrl.agents.encoders import CNNEncoder, MLPEncoder, make_encoder
 from pdrl.agents.ensemble import SharedInputEnsemble
 from pdrl.agents.exploration import NoiseConfig, PopulationNoise
-from pdrl.agents.factory import ALGO_NAMES, ModelConfig, action_bounds, make_actor, make_critic
+from pdrl.agents.factory import ModelConfig, action_bounds, make_actor, make_critic
+from pdrl.names import ALGO_NAMES, CRITIC_KINDS
 
 __all__ = [
     "ALGO_NAMES",

@@ -34,8 +34,7 @@ from torch import nn
 
 from pdrl.agents.encoders import FieldFeatureMap, _FieldEncoder
 from pdrl.agents.ensemble import OUTPUT_INIT, SharedInputEnsemble
-
-DESCRIPTOR_FEATURES = ("raw", "fourier")
+from pdrl.names import DESCRIPTOR_FEATURES
 
 
 def init_output_layer(layer: nn.Linear) -> nn.Linear:

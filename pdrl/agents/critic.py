@@ -26,8 +26,6 @@ from torch import nn
 from pdrl.agents.actors import init_output_layer
 from pdrl.agents.encoders import FieldFeatureMap, _FieldEncoder
 
-CRITIC_KINDS = ("field", "concat")
-
 
 class _ActionNormaliser(nn.Module):
     """``u -> (u - mid) / half_range`` for the box ``[low, high]`` (``()`` or ``(k,)``)."""

@@ -22,7 +22,8 @@ import math
 import torch
 from torch import nn
 
-ENCODER_KINDS = ("auto", "mlp", "cnn")
+from pdrl.names import ENCODER_KINDS
+
 MLP_MAX_CELLS = 1024
 
 

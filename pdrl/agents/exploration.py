@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import torch
 
-NOISE_KINDS = ("gaussian", "ou")
+from pdrl.names import NOISE_KINDS
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,10 @@ from torch import nn
 from torchrl.data import Bounded
 
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
-from pdrl.agents.critic import CRITIC_KINDS, ConcatCritic, FieldCritic
+from pdrl.agents.critic import ConcatCritic, FieldCritic
 from pdrl.agents.encoders import make_encoder
+from pdrl.names import ALGO_NAMES, CRITIC_KINDS
 
-ALGO_NAMES = ("ddpg", "ddpg_sep", "ddpg_ad")
 OBS_KEY = "observation"
 DESCRIPTOR_KEY = "action_descriptors"
 ACTION_KEY = "action"

@@ -10,9 +10,10 @@ import torch
 from pdrl.envs.base import FieldControlEnv
 from pdrl.envs.heat_invader import HeatInvaderEnv
 from pdrl.envs.pde_model import PDEModelEnv
+from pdrl.names import ENV_NAMES
 
 ENVS: dict[str, type[FieldControlEnv]] = {"pde_model": PDEModelEnv, "heat_invader": HeatInvaderEnv}
-ENV_NAMES: tuple[str, ...] = tuple(ENVS)
+assert tuple(ENVS) == ENV_NAMES
 
 
 def env_constants(name: str) -> tuple[str, ...]:

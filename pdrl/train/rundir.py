@@ -26,6 +26,8 @@ from typing import Any
 
 import torch
 
+from pdrl.errors import RunFolderInUse, Unresumable, unwritable_message
+
 METRICS_HEADER = (
     "episode",
     "env_steps",
@@ -42,14 +44,6 @@ METRICS_HEADER = (
 :mod:`pdrl.train.diagnostics`) came last, later than the others: a run folder written before
 them is resumed by padding its rows with empty cells."""
 STATES = ("running", "completed", "failed")
-
-
-def unwritable_message(path: str | os.PathLike, err: OSError) -> str:
-    """The one-line report of a run folder ``path`` that cannot be created or written."""
-    return (
-        f"run folder {path} is not writable ({err.strerror or err}); "
-        "choose another with hydra.run.dir=... or free the disk"
-    )
 
 
 @contextlib.contextmanager
@@ -91,15 +85,6 @@ def _format(value: float | int | None) -> str:
     if isinstance(value, int):
         return str(value)
     return repr(float(value))  # shortest round-trip repr: bit-exact when read back
-
-
-class RunFolderInUse(RuntimeError):
-    """Another process holds the run folder's lock; the message names the folder and its pid."""
-
-
-class Unresumable(RuntimeError):
-    """A run folder's saved state cannot be resumed exactly (a lost replay chunk, metrics rows,
-    or every checkpoint corrupt); the message says what is wrong."""
 
 
 FAILURE_REASONS = ("diverged", "crashed", "unresumable")

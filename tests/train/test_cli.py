@@ -142,3 +142,24 @@ RunFolder(sys.argv[1]).lock()
 print("locked", flush=True)
 time.sleep(300)
 """
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("seed=100000000000000000000", "seed="),
+        ("action_dim=0", "action_dim="),
+        ("algo.gamma=2", "algo.gamma="),
+    ],
+)
+def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path, override, key):
+    """The CLI fails fast: the pure-Python checks run before torch, torchrl or wandb load
+    (Python's import log shows no torch), with exit 2 and one line naming the key."""
+    cmd = [sys.executable, "-X", "importtime", "-m", "pdrl.run", override]
+    cmd.append(f"hydra.run.dir={tmp_path / 'run'}")
+    proc = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0].startswith(f"error: {key}")
+    imported = {line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines() if "|" in line}
+    assert "hydra" in imported and not {"torch", "torchrl", "wandb"} & imported
