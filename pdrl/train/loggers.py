@@ -56,6 +56,21 @@ class ScalarLogger:
                 warnings.warn(f"wandb finish failed: {err}", stacklevel=2)
 
 
+def prune_csv_mirrors(run_dir: Path, last_step: int) -> None:
+    """Drop the rows after ``last_step`` from the CSV logger's files under ``<run_dir>/logs``
+    (``<exp>/scalars/<name>.csv``, lines ``step,value``), so a resumed run that recomputes
+    episodes does not log them twice. Call before the logger opens the files."""
+    for path in sorted(Path(run_dir).glob("logs/*/scalars/*.csv")):
+        lines = path.read_text().splitlines(keepends=True)
+        kept = [
+            line
+            for line in lines
+            if line.split(",", 1)[0].isdigit() and int(line.split(",", 1)[0]) <= last_step
+        ]
+        if len(kept) != len(lines):
+            path.write_text("".join(kept))
+
+
 def wandb_run_id(run_dir: Path) -> str:
     """A stable id per run folder, so a resumed run appends to the same wandb run."""
     return hashlib.sha1(str(run_dir.resolve()).encode()).hexdigest()[:16]

@@ -66,7 +66,7 @@ from pdrl.train.components import (
 )
 from pdrl.train.diagnostics import DIAGNOSTIC_COLUMNS, credit_diagnostics
 from pdrl.train.guards import Divergence, StopFlag, check_batch
-from pdrl.train.loggers import ScalarLogger, make_logger
+from pdrl.train.loggers import ScalarLogger, make_logger, prune_csv_mirrors
 from pdrl.train.rundir import RunFolder, Unresumable, atomic_torch_save, atomic_write_bytes
 
 EXIT_FAILED = 1
@@ -374,6 +374,7 @@ class Trainer:
         wall0 = states[live[0].seed]["wall_time_s"] if start else 0.0
         for _, m in self._live():
             exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{m.seed}"
+            prune_csv_mirrors(m.folder.root, start)  # episodes after start are logged again
             m.logger = make_logger(spec.logger, m.folder.root, exp_name, m.config)
             m.folder.write_status("running", start, total, note)
             if references and not start:  # once, before episode 1 (wandb steps only go forward)
@@ -486,7 +487,7 @@ class Trainer:
                     return TrainResult(self.root, "interrupted", n, total, msg, EXIT_INTERRUPTED)
                 for _, m in self._live():
                     m.folder.write_status("running", n, total, "")
-        return self._finish(total)
+            return self._finish(total)  # a SIGTERM now waits for the final writes
 
     # ---------------------------------------------------------------- one episode
     def _collect(self, policy: PopulationPolicy, n: int) -> TensorDictBase:

@@ -275,3 +275,14 @@ def test_a_folder_that_cannot_be_resumed_is_refused_until_restart(
     result = train(tmp_path, f"train.episodes={EPISODES}", "train.restart=true")
     assert result.state == "completed"
     assert [int(r["episode"]) for r in read_metrics(tmp_path)] == list(range(1, EPISODES + 1))
+
+
+def test_a_resumed_run_logs_each_episode_once_to_the_csv_logger(tmp_path, monkeypatch):
+    """Episodes after the checkpoint are recomputed; their CSV-logger rows are not doubled."""
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", _kill_checkpoint_at(3, before=True))
+    with pytest.raises(Kill):
+        train(tmp_path, f"train.episodes={EPISODES}", "logger=csv")
+    monkeypatch.undo()
+    assert train(tmp_path, f"train.episodes={EPISODES}", "logger=csv").state == "completed"
+    (rows,) = [p.read_text().splitlines() for p in tmp_path.glob("logs/*/scalars/mean_reward.csv")]
+    assert [int(line.split(",")[0]) for line in rows] == list(range(1, EPISODES + 1))
