@@ -12,8 +12,10 @@ wall time of one paper-length run (200 episodes x 50 steps, one update per step,
 collection; evaluation and checkpoints add ~2-5 %). Times are the best of 3 repeats
 (robust to other load on a shared machine), on ``--threads`` torch threads (default 1).
 
-Checks in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
-* ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder) <= 1.5 x ``ddpg``'s;
+The table's rows are measured one after the other (absolute numbers, not for ratios). Checks
+in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
+* ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder) <= 1.5 x ``ddpg``'s, the
+  two timed back to back in each of 5 repeats (min and median of the ratios);
 * ``ddpg_sep``'s ensemble heads (forward + backward, batch 64, k=256) >= 10 x faster than a
   Python loop over ``k`` separate ``nn.Sequential`` heads with the same weights.
 """
@@ -21,6 +23,7 @@ Checks in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import time
 
@@ -57,6 +60,27 @@ def measure(env: str, k: int, algo: str, updates: int) -> dict[str, float]:
         if best is None or total < best["update"]:
             best = {"update": total, **{p: upd.timings[p] / updates for p in PHASES}}
     return {"step": min(step_s), **best}
+
+
+def ad_vs_ddpg(env: str, k: int, updates: int, repeats: int = 5) -> list[float]:
+    """Per-repeat ratios of ``ddpg_ad``'s to ``ddpg``'s seconds per update, the two timed
+    back to back in each repeat (interleaved: machine load hits both alike)."""
+    updaters = {}
+    for algo in ("ddpg", "ddpg_ad"):
+        spec = run_spec(f"env={env}", f"action_dim={k}", f"algo={algo}", "train.episodes=6")
+        pop = build_population(spec)
+        collect(pop, PopulationPolicy(pop, mode="random"), spec.horizon)
+        updaters[algo] = PopulationUpdater(pop)
+        updaters[algo].update(8, episode=1)  # warm-up
+    ratios = []
+    for _ in range(repeats):
+        seconds = {}
+        for algo, upd in updaters.items():
+            t0 = time.perf_counter()
+            upd.update(updates, episode=1)
+            seconds[algo] = time.perf_counter() - t0
+        ratios.append(seconds["ddpg_ad"] / seconds["ddpg"])
+    return ratios
 
 
 def ensemble_vs_loop(k: int = 256, h: int = 128, m: int = 8, batch: int = 64) -> float:
@@ -113,18 +137,14 @@ def main(argv: list[str] | None = None) -> int:
             )
     print("(collect = ms per env step incl. policy and noise; sample..target = ms per update)")
     ok = True
-    ratio = results[("heat_invader", 200, "ddpg_ad")]["update"]
-    ratio /= results[("heat_invader", 200, "ddpg")]["update"]
+    ratios = ad_vs_ddpg("heat_invader", 200, updates)
+    ratio = statistics.median(ratios)
     passed = ratio <= 1.5
     ok &= passed
     print(
-        f"ddpg_ad / ddpg per update, heat_invader k=200: {ratio:.2f}x (<= 1.5x) "
-        f"{'PASS' if passed else 'FAIL'}"
+        f"ddpg_ad / ddpg per update, heat_invader k=200, interleaved x{len(ratios)}: "
+        f"min {min(ratios):.2f}x, median {ratio:.2f}x (<= 1.5x) {'PASS' if passed else 'FAIL'}"
     )
-    if ("pde_model", 256, "ddpg") in results:
-        r256 = results[("pde_model", 256, "ddpg_ad")]["update"]
-        r256 /= results[("pde_model", 256, "ddpg")]["update"]
-        print(f"ddpg_ad / ddpg per update, pde_model k=256:    {r256:.2f}x (for reference)")
     speedup = ensemble_vs_loop()
     passed = speedup >= 10
     ok &= passed
