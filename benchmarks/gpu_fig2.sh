@@ -12,7 +12,7 @@ PY="${PY:-.venv/bin/python}"
 test -x "$PY" || PY=python
 export WANDB_MODE=disabled
 start=$(date +%s)
-"$PY" -m pdrl.run -m +experiment=fig2 device=cuda logger=none \
+"$PY" -m pdrl.run -m +experiment=fig2 device=cuda logger=none train.eval_frames=false \
     hydra.launcher.n_jobs="$JOBS" hydra.sweep.dir="$OUT/fig2_gpu"
 echo "fig2 wall time: $(( $(date +%s) - start )) s" | tee "$OUT/fig2_gpu/wall_time.txt"
 "$PY" -m pdrl.analysis.plot "$OUT/fig2_gpu"

@@ -34,6 +34,7 @@ train:
   eval_seed: 1000003    # the same evaluation episodes for every run, seed and algorithm
   checkpoint_every: 1   # episodes between checkpoints (resume recomputes the ones after it)
   restart: false        # true: start the run over instead of resuming it (deletes its metrics)
+  eval_frames: true     # each evaluation: <run dir>/eval_frame.png + wandb image (field, action)
   member_batching: auto # a population's networks: loop (one member after the other) | vmap
                         # (one torch.func.vmap over stacked weights) | auto (vmap on cuda)
   progress: true        # tqdm bar over episodes

@@ -89,6 +89,7 @@ class TrainSpec:
     progress: bool
     member_batching: str = "loop"  # resolved: loop | vmap (see conf/config.yaml)
     restart: bool = False  # start over a run folder that cannot be resumed
+    eval_frames: bool = True  # a picture of each evaluation (run folder and dashboard)
 
 
 @dataclass(frozen=True)
@@ -368,6 +369,7 @@ def validate_config(cfg: Mapping[str, Any]) -> RunSpec:
         progress=r.bool("train.progress"),
         member_batching=_member_batching(r, device),
         restart=r.bool("train.restart", default=False),
+        eval_frames=r.bool("train.eval_frames", default=True),
     )
     if algo.warmup_episodes >= episodes:
         raise ConfigError(

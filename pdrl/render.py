@@ -1,8 +1,9 @@
 """Pictures of the envs: the temperature field with the actuator partition and the invaders.
 
 :func:`render_frame` draws one env of a batch as an RGB array (matplotlib's Agg canvas; no
-pyplot, no display needed); :func:`write_episode` runs one episode under a policy and writes it
-as a GIF (or any format imageio knows from the suffix, e.g. ``.mp4`` with imageio-ffmpeg).
+pyplot, no display needed), :func:`render_control` the same beside the map of an action;
+:func:`write_episode` runs one episode under a policy and writes it as a GIF (or any format
+imageio knows from the suffix, e.g. ``.mp4`` with imageio-ffmpeg).
 
 Colours: a diverging map on a symmetric range ``[-vmax, vmax]`` that fits the data
 (:func:`colour_limit`: ``max |T|`` rounded up, at least ``2 T*`` on Heat Invader; a GIF uses one
@@ -90,12 +91,13 @@ def draw(
     threshold: float | None = None,
     size_inches: float = 4.5,
     dpi: int = 100,
+    label: str = "T",
 ) -> np.ndarray:
     """RGB ``(height, width, 3)`` uint8 picture of ``shot``: the field in diverging colours on
-    the symmetric range ``[-vmax, vmax]`` (values beyond it saturate), the actuator partition
-    boundaries and descriptors, the invaders (crosses) and, given the comfort ``threshold``
-    ``T*``, the contours ``T = T*`` (solid) and ``T = -T*`` (dashed), also marked on the colour
-    bar."""
+    the symmetric range ``[-vmax, vmax]`` (values beyond it saturate; colour bar ``label``),
+    the actuator partition boundaries and descriptors, the invaders (crosses) and, given the
+    comfort ``threshold`` ``T*``, the contours ``T = T*`` (solid) and ``T = -T*`` (dashed),
+    also marked on the colour bar."""
     field = shot.field
     fig = Figure(figsize=(size_inches, size_inches), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
@@ -109,7 +111,7 @@ def draw(
         vmax=vmax,
         interpolation="nearest",
     )
-    colour_bar = fig.colorbar(image, cax=fig.add_axes((0.8, 0.1, 0.035, 0.8)), label="T")
+    colour_bar = fig.colorbar(image, cax=fig.add_axes((0.8, 0.1, 0.035, 0.8)), label=label)
     ax.add_collection(LineCollection(partition_edges(layout), colors="k", linewidths=0.5))
     centres = layout.centres.numpy()
     ax.scatter(centres[:, 0], centres[:, 1], s=4, c="k", marker=".")
@@ -148,6 +150,19 @@ def render_frame(
     shot = snapshot(env, index, title)
     vmax = colour_limit(env, shot.field) if vmax is None else vmax
     return draw(shot, env.layout, vmax, _threshold(env), size_inches, dpi)
+
+
+def render_control(
+    env: FieldControlEnv, action: torch.Tensor, index: int = 0, title: str | None = None
+) -> np.ndarray:
+    """RGB picture of env ``index``'s current field (left, :func:`render_frame`) beside the
+    action map ``A(u)`` of ``action`` ``(k,)`` on the same partition (right, on its own
+    symmetric colour range)."""
+    field = render_frame(env, index, title)
+    source = env.adapter(action.to(env.device, torch.float32).reshape(1, -1))[0].cpu().numpy()
+    vmax = nice_ceil(max(float(np.abs(source).max()), 1e-6))
+    shot = Snapshot(source, np.zeros((0, 2)), "action map A(u)")
+    return np.concatenate([field, draw(shot, env.layout, vmax, label="u")], axis=1)
 
 
 @torch.no_grad()

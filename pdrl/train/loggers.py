@@ -46,6 +46,19 @@ class ScalarLogger:
             self._fallback(err)
             self.log(scalars, step)
 
+    def log_image(self, name: str, image, step: int) -> None:
+        """Log an RGB ``(H, W, 3)`` uint8 array as a ``wandb.Image`` (other backends keep no
+        images: the run folder has the picture). A failure warns and is otherwise ignored."""
+        experiment = getattr(self.backend, "experiment", None)
+        if experiment is None or isinstance(self.backend, CSVLogger):
+            return
+        try:
+            import wandb
+
+            experiment.log({name: wandb.Image(image)}, step=step)
+        except Exception as err:  # noqa: BLE001 - a dashboard must never kill a run
+            warnings.warn(f"image {name} not logged ({type(err).__name__}: {err})", stacklevel=2)
+
     def close(self) -> None:
         experiment = getattr(self.backend, "experiment", None)
         finish = getattr(experiment, "finish", None)

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import imageio.v3 as iio
 import numpy as np
 import torch
 import yaml
@@ -79,7 +80,10 @@ RESUME_FREE_KEYS = (
     "population",
     "train.member_batching",
     "train.restart",
+    "train.eval_frames",
 )
+EVAL_FRAME = "eval_frame.png"
+"""The latest evaluation's picture in the run folder (``train.eval_frames``)."""
 REFERENCES_FILE = "references.json"
 """Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
 EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
@@ -566,7 +570,24 @@ class Trainer:
             part = rollout[i * per : (i + 1) * per]
             credit = credit_diagnostics(p.critics[i], part, layout.labels, layout.k)
             out.append({"eval_mean_reward": float(reward[i].mean()), **credit})
+            if spec.train.eval_frames:
+                self._eval_frame(i, n, rollout.get("action")[i * per, -1])
         return out
+
+    def _eval_frame(self, i: int, n: int, action: torch.Tensor) -> None:
+        """Member ``i``'s first evaluation episode at its last step (field and action map):
+        ``<member>/eval_frame.png`` (replaced at each evaluation) and the ``eval/frame`` image
+        of its dashboard."""
+        from pdrl.render import render_control
+
+        m = self.members[i]
+        title = f"{self.spec.env_name} k={self.spec.action_dim} seed {m.seed}, after episode {n}"
+        image = render_control(self.pop.eval_env, action, i * self.spec.train.eval_episodes, title)
+        atomic_write_bytes(
+            m.folder.root / EVAL_FRAME, iio.imwrite("<bytes>", image, extension=".png")
+        )
+        if m.logger is not None:
+            m.logger.log_image("eval/frame", image, step=n)
 
     def write_references(self, members: list[Member]) -> dict[str, float] | None:
         """Score the reference controllers on this run's evaluation episodes into each of

@@ -202,3 +202,14 @@ def test_noise_anneals_from_the_first_learning_episode(tmp_path):
     sigma = [r["noise_sigma"] for r in read_metrics(tmp_path)]
     assert sigma[0] == ""  # the warm-up explores with random actions
     assert [float(x) for x in sigma[1:]] == pytest.approx([0.5, 0.3, 0.1, 0.1, 0.1])
+
+
+def test_each_evaluation_writes_a_frame_of_the_field_and_the_action_map(tmp_path):
+    import imageio.v3 as iio
+
+    train(tmp_path / "on", "population=2")
+    for s in (0, 1):
+        frame = iio.imread(tmp_path / "on" / f"seed{s}" / "eval_frame.png")
+        assert frame.ndim == 3 and frame.shape[1] == 2 * frame.shape[0]  # field | action map
+    train(tmp_path / "off", "train.eval_frames=false")
+    assert not (tmp_path / "off" / "eval_frame.png").exists()
