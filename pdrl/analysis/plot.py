@@ -263,7 +263,9 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
     except (OSError, UnicodeDecodeError) as err:
         raise RunLoadError(f"{run_dir}: metrics.csv unreadable: {err}") from None
     metrics, _ = parse_metrics(text)
-    fig, (ax,) = _new_figure(1)
+    pairs = _eval_pairs(run_dir)
+    fig, axes = _new_figure(1 if pairs is None else 2)
+    ax = axes[0]
     ax.plot(metrics["episode"], metrics["mean_reward"], label="train", lw=1.5)
     if "eval_mean_reward" in metrics:
         evaluated = np.isfinite(metrics["eval_mean_reward"])
@@ -281,9 +283,32 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
     ax.set_ylabel("Mean Reward Per Step")
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
+    if pairs is not None:
+        draw_action_map(axes[1], *pairs)
     path = run_dir / "learning_curve.png"
     fig.savefig(path, dpi=120)
     return path
+
+
+def _eval_pairs(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(region_temp, action)`` of the run's last evaluation (``eval_pairs.npz``), or None."""
+    try:
+        with np.load(run_dir / "eval_pairs.npz") as data:
+            return data["region_temp"].astype(float), data["action"].astype(float)
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def draw_action_map(ax, region_temp: np.ndarray, action: np.ndarray) -> None:
+    """A 2D histogram (log counts) of (actuator region temperature, action there) over the
+    evaluation's states and actuators: a spatial controller draws a slope (cooling where it
+    is hot), an action that ignores the field a horizontal band."""
+    x, y = region_temp.ravel(), action.ravel()
+    _, _, _, image = ax.hist2d(x, y, bins=40, cmin=1, norm="log", cmap="viridis")
+    ax.figure.colorbar(image, ax=ax, label="count (states x actuators)")
+    ax.set_xlabel("mean temperature of the actuator's region")
+    ax.set_ylabel("action u")
+    ax.set_title("Last evaluation: action vs temperature", fontsize=10)
 
 
 def _run_title(run_dir: Path) -> str:

@@ -38,6 +38,7 @@ is resumed with the others.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import sys
@@ -84,6 +85,8 @@ RESUME_FREE_KEYS = (
 )
 EVAL_FRAME = "eval_frame.png"
 """The latest evaluation's picture in the run folder (``train.eval_frames``)."""
+EVAL_PAIRS = "eval_pairs.npz"
+"""The latest evaluation's (region temperature, action) pairs (``train.eval_frames``)."""
 REFERENCES_FILE = "references.json"
 """Reference controllers' scores, in the run folder (see :meth:`Trainer.write_references`)."""
 EVAL_COLUMNS = ("eval_mean_reward", *DIAGNOSTIC_COLUMNS)
@@ -572,7 +575,23 @@ class Trainer:
             out.append({"eval_mean_reward": float(reward[i].mean()), **credit})
             if spec.train.eval_frames:
                 self._eval_frame(i, n, rollout.get("action")[i * per, -1])
+                self._eval_pairs(i, part, layout)
         return out
+
+    def _eval_pairs(self, i: int, rollout: TensorDictBase, layout) -> None:
+        """Member ``i``'s evaluation states as ``<member>/eval_pairs.npz``: ``region_temp``
+        and ``action``, both ``(states, k)`` float16 (each actuator region's mean temperature
+        and the action there), for :func:`pdrl.analysis.plot.plot_run`'s action map."""
+        states = rollout.exclude("next").reshape(-1)
+        obs = states.get("observation")
+        temp = baselines.region_means(obs, layout.labels.flatten().to(obs.device), layout.k)
+        buffer = io.BytesIO()
+        np.savez_compressed(
+            buffer,
+            region_temp=temp.cpu().numpy().astype(np.float16),
+            action=states.get("action").cpu().numpy().astype(np.float16),
+        )
+        atomic_write_bytes(self.members[i].folder.root / EVAL_PAIRS, buffer.getvalue())
 
     def _eval_frame(self, i: int, n: int, action: torch.Tensor) -> None:
         """Member ``i``'s first evaluation episode at its last step (field and action map):

@@ -204,12 +204,21 @@ def test_noise_anneals_from_the_first_learning_episode(tmp_path):
     assert [float(x) for x in sigma[1:]] == pytest.approx([0.5, 0.3, 0.1, 0.1, 0.1])
 
 
-def test_each_evaluation_writes_a_frame_of_the_field_and_the_action_map(tmp_path):
+def test_each_evaluation_writes_a_frame_and_the_action_temperature_pairs(tmp_path):
     import imageio.v3 as iio
+    import numpy as np
+
+    from pdrl.analysis.plot import plot_run
 
     train(tmp_path / "on", "population=2")
     for s in (0, 1):
         frame = iio.imread(tmp_path / "on" / f"seed{s}" / "eval_frame.png")
         assert frame.ndim == 3 and frame.shape[1] == 2 * frame.shape[0]  # field | action map
+    with np.load(tmp_path / "on" / "seed1" / "eval_pairs.npz") as pairs:
+        states = 2 * 10  # TINY: 2 evaluation episodes of 10 steps
+        assert pairs["region_temp"].shape == pairs["action"].shape == (states, 4)
+    with_map = iio.imread(plot_run(tmp_path / "on" / "seed1"))  # curve | action vs temperature
     train(tmp_path / "off", "train.eval_frames=false")
     assert not (tmp_path / "off" / "eval_frame.png").exists()
+    assert not (tmp_path / "off" / "eval_pairs.npz").exists()
+    assert with_map.shape[1] > 1.5 * iio.imread(plot_run(tmp_path / "off")).shape[1]
