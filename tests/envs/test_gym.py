@@ -82,7 +82,7 @@ def test_make_vec_is_one_batched_env_whose_rows_are_the_single_envs():
 
 def test_stable_baselines3_ddpg_trains_on_the_pde_model():
     sb3 = pytest.importorskip("stable_baselines3")
-    env = gymnasium.make("pdrl/PDEModel-v0", action_dim=4, horizon=10)
+    env = gymnasium.make("pdrl/PDEModel-v0", action_dim=36, horizon=10)
     model = sb3.DDPG(
         "MlpPolicy",
         env,
@@ -95,6 +95,6 @@ def test_stable_baselines3_ddpg_trains_on_the_pde_model():
     model.learn(total_timesteps=300)
     obs, _ = env.reset(seed=1)
     action, _ = model.predict(obs, deterministic=True)
-    assert action.shape == (4,) and np.isfinite(action).all()
+    assert action.shape == (36,) and np.isfinite(action).all()
     assert ((action >= -1) & (action <= 1)).all()
     assert model.num_timesteps == 300
