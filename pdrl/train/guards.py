@@ -8,7 +8,6 @@ from types import FrameType
 
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
 
 
 class Divergence(FloatingPointError):
@@ -17,37 +16,6 @@ class Divergence(FloatingPointError):
 
 def _count_bad(t: torch.Tensor) -> int:
     return int((~torch.isfinite(t)).sum())
-
-
-class FiniteActionCheck(TensorDictModuleBase):
-    """Last module of the exploration policy: raises :class:`Divergence` on a non-finite action.
-
-    It counts policy calls since :meth:`start_episode` so the message gives the step within
-    the episode at which the actor (or the noise) produced the bad value.
-    """
-
-    def __init__(self, key: str = "action") -> None:
-        super().__init__()
-        self.in_keys = [key]
-        self.out_keys = [key]
-        self.key = key
-        self.episode = 0
-        self.step = 0
-
-    def start_episode(self, episode: int) -> None:
-        self.episode, self.step = episode, 0
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.step += 1
-        action = tensordict.get(self.key)
-        bad = _count_bad(action)
-        if bad:
-            raise Divergence(
-                f"non-finite action at episode {self.episode}, step {self.step}: "
-                f"{bad} of {action.numel()} entries of '{self.key}' are NaN/inf "
-                "(the actor's weights or its input field diverged)"
-            )
-        return tensordict
 
 
 def check_batch(batch: TensorDictBase, episode: int) -> None:
