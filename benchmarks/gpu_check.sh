@@ -4,7 +4,7 @@
 # 1. a 3-member population trains on device=cuda (auto batching = vmap) and completes;
 # 2. the population table of benchmarks/bench_population.py on cuda (N = 1, 5, 30, 50, loop
 #    and vmap), against the same table on this machine's CPU cores (1 thread) taken first.
-# Expected device time: about 5 minutes (start-up and compilation included).
+# Expected device time: about 5 minutes (an estimate, not yet measured: no GPU has run it).
 set -euo pipefail
 OUT="${OUT:-gpu_check}"
 mkdir -p "$OUT"

@@ -151,11 +151,13 @@ class StackedWeights:
             for i, m in enumerate(modules):
                 m.get_parameter(name).data = data[i]
             self.tensors[name] = data.requires_grad_(trainable)
+        # shared by every member and never reassigned (bounds, coordinates, region labels)
+        self.buffers = dict(self.template.named_buffers())
 
     def __call__(
         self, *batched: torch.Tensor, shared: tuple = (), params: dict | None = None
     ) -> torch.Tensor:
-        buffers = dict(self.template.named_buffers())
+        buffers = self.buffers
 
         def one(weights, *args):
             return functional_call(self.template, (weights, buffers), args)
@@ -531,6 +533,7 @@ class PopulationUpdater:
         actor_sum = torch.zeros(pop.size, device=pop.device)
         clock = time.perf_counter
         samples = self._samples(n)
+        live = torch.tensor(pop.alive, device=pop.device)  # rebuilt only when a member fails
         for _ in range(n):
             t0 = clock()
             batch = next(samples)
@@ -539,7 +542,6 @@ class PopulationUpdater:
                 break
             values, actors = self._all_losses(batch)
             per_member = values + actors
-            live = torch.tensor(pop.alive, device=pop.device)
             bad = live & ~torch.isfinite(per_member)
             if bool(bad.any()):
                 for j in bad.nonzero().flatten().tolist():
