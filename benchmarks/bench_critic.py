@@ -3,12 +3,12 @@
     python benchmarks/bench_critic.py               # heat_invader k=200 and k=100, pde_model k=100
     python benchmarks/bench_critic.py --quick       # heat_invader k=200 only, fewer repeats
 
-Each setting builds the real pipeline (``build_population`` + ``PopulationUpdater``, one
-member, as ``python -m pdrl.run``) for every variant below, fills the replay with two
-episodes, then times the variants INTERLEAVED: repeat r runs ``--updates`` updates of
-variant 1, then of variant 2, ..., so machine load hits every variant alike. Printed: ms per
-update (min and median over the repeats) and each variant's ratio to the paper-literal
-``concat`` critic, on ``--threads`` threads (default 1, as training uses).
+Each setting builds the real pipeline (``build_population`` + the algorithm's learner from
+``make_learner``, one member, as ``python -m pdrl.run``) for every variant below, fills the
+replay with two episodes, then times the variants INTERLEAVED: repeat r runs ``--updates``
+updates of variant 1, then of variant 2, ..., so machine load hits every variant alike.
+Printed: ms per update (min and median over the repeats) and each variant's ratio to the
+paper-literal ``concat`` critic, on ``--threads`` threads (default 1, as training uses).
 
 Variants (algo ``ddpg_ad`` unless named): ``concat`` (DDPG's flat critic, no local read-out:
 the previous default), ``field`` (field critic, no local read-out), ``field+local`` (today's
@@ -27,9 +27,10 @@ import sys
 import time
 
 import torch
-from common import collect, run_spec
+from common import build, collect, run_spec
 
-from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
+from pdrl.train.components import PopulationPolicy
+from pdrl.train.learners.base import Learner
 
 VARIANTS = {
     "concat": ("algo=ddpg_ad", "model.critic=concat", "algo.local_channels=0"),
@@ -40,12 +41,11 @@ VARIANTS = {
 SETTINGS = [("heat_invader", 200), ("heat_invader", 100), ("pde_model", 100)]
 
 
-def build_updater(env: str, k: int, overrides: tuple[str, ...]) -> PopulationUpdater:
-    """The updater of a one-member population with two random-action episodes in its replay."""
+def build_updater(env: str, k: int, overrides: tuple[str, ...]) -> Learner:
+    """The learner of a one-member population with two random-action episodes in its replay."""
     spec = run_spec(f"env={env}", f"action_dim={k}", *overrides)
-    pop = build_population(spec)
+    pop, upd = build(spec)
     collect(pop, PopulationPolicy(pop, mode="random"), 2 * spec.horizon)
-    upd = PopulationUpdater(pop)
     upd.update(8, episode=1)  # warm-up (allocator, caches)
     return upd
 

@@ -26,6 +26,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
 
+from pdrl.compat import new_tensordict
 from pdrl.envs import make_env
 from pdrl.envs.base import FieldControlEnv
 
@@ -50,7 +51,7 @@ class NullEnv(EnvBase):
     def _pack(self) -> TensorDict:
         done = ~self._not_done if self._t >= self._horizon else self._not_done
         out = {**self._sample, "done": done, "terminated": self._not_done, "truncated": done}
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+        return new_tensordict(out, self.batch_size, self.device)  # as the real env packs
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
         if self._physics is not None:

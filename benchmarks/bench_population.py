@@ -30,9 +30,9 @@ import sys
 import time
 
 import torch
-from common import collect, run_spec
+from common import build, collect, run_spec
 
-from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
+from pdrl.train.components import PopulationPolicy
 
 CELLS = (("pde_model", 100), ("heat_invader", 100))
 TARGETS = {"pde_model": 5.0, "heat_invader": 2.0}  # speed-up at N=30
@@ -56,8 +56,7 @@ class Bench:
             "algo.warmup_episodes=1",
             *extra,
         )
-        self.pop = build_population(spec)
-        self.updater = PopulationUpdater(self.pop)
+        self.pop, self.updater = build(spec)
         collect(self.pop, PopulationPolicy(self.pop, mode="random"), spec.horizon)
         self.updater.update(4, episode=1)  # warm-up (allocations, caches)
 

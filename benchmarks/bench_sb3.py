@@ -28,13 +28,13 @@ import time
 import gymnasium
 import numpy as np
 import torch
-from common import collect, run_spec
+from common import build, collect, run_spec
 from stable_baselines3 import DDPG
 from stable_baselines3.common.noise import NormalActionNoise
 from tensordict.nn import TensorDictModule
 
 import pdrl.envs  # noqa: F401 - registers the Gymnasium ids
-from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
+from pdrl.train.components import PopulationPolicy
 from pdrl.train.evaluate import evaluate
 
 HORIZON = 50
@@ -90,9 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     # ---------------------------------------------------------------- throughput
     sb3 = sb3_model()
     sb3.learn(total_timesteps=2 * HORIZON)  # warm-up episode + one learning episode
-    pop = build_population(spec)
+    pop, upd = build(spec)
     collect(pop, PopulationPolicy(pop, mode="random"), HORIZON)
-    upd = PopulationUpdater(pop)
     explore = PopulationPolicy(pop)
     times: dict[str, list[float]] = {"sb3": [], "pdrl": []}
     for _ in range(args.repeats):
@@ -113,8 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     # ---------------------------------------------------------------- learning
     sb3 = sb3_model()
     sb3.learn(total_timesteps=args.episodes * HORIZON)
-    pop = build_population(spec)
-    upd, explore = PopulationUpdater(pop), PopulationPolicy(pop)
+    pop, upd = build(spec)
+    explore = PopulationPolicy(pop)
     collect(pop, PopulationPolicy(pop, mode="random"), HORIZON)
     for episode in range(2, args.episodes + 1):
         collect(pop, explore, HORIZON)

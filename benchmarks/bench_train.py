@@ -1,16 +1,16 @@
-"""Training throughput of the three algorithms at the paper's action dimensions.
+"""Training throughput of every registered algorithm at the paper's action dimensions.
 
     python benchmarks/bench_train.py            # all paper dims, 3 x 100 updates each
     python benchmarks/bench_train.py --quick    # k = 36 and 256 (PDE Model), 200 (Heat Invader)
 
-For each env x k x algo it builds the real pipeline from the Hydra config (the same
-``build_population`` / ``PopulationPolicy`` / ``PopulationUpdater`` as ``python -m pdrl.run``,
-one member), and prints env-steps/s of a rollout (policy + noise + env step), updates/s, the
-per-update
-time breakdown (replay sample, loss+backward, optimiser, target update), and the implied
-wall time of one paper-length run (200 episodes x 50 steps, one update per step, plus
-collection; evaluation and checkpoints add ~2-5 %). Times are the best of 3 repeats
-(robust to other load on a shared machine), on ``--threads`` torch threads (default 1).
+For each env x k x algo (``pdrl.algorithms.ALGO_NAMES``) it builds the real pipeline from the
+Hydra config (the same ``build_population`` / ``PopulationPolicy`` / ``make_learner`` as
+``python -m pdrl.run``, one member), and prints env-steps/s of a rollout (policy + noise + env
+step), updates/s, the per-update time breakdown (replay sample, loss+backward, optimiser,
+target update), and the implied wall time of one paper-length run (200 episodes x 50 steps,
+one update per step, plus collection; evaluation and checkpoints add ~2-5 %). Times are the
+best of 3 repeats (robust to other load on a shared machine), on ``--threads`` torch threads
+(default 1).
 
 The table's rows are measured one after the other (absolute numbers, not for ratios). Checks
 in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
@@ -28,16 +28,17 @@ import sys
 import time
 
 import torch
-from common import collect, run_spec
+from common import build, collect, run_spec
 
 from pdrl.agents import SharedInputEnsemble
-from pdrl.train.components import PopulationPolicy, PopulationUpdater, build_population
+from pdrl.algorithms import ALGO_NAMES
+from pdrl.train.components import PopulationPolicy
 
 PAPER = [("pde_model", k) for k in (36, 100, 256)] + [
     ("heat_invader", k) for k in (25, 50, 100, 200)
 ]
 QUICK = [("pde_model", 36), ("pde_model", 256), ("heat_invader", 200)]
-ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
+ALGOS = ALGO_NAMES
 PHASES = ("sample", "loss_backward", "optimizer", "target_update")
 PAPER_FRAMES = 200 * 50
 
@@ -45,11 +46,10 @@ PAPER_FRAMES = 200 * 50
 def measure(env: str, k: int, algo: str, updates: int) -> dict[str, float]:
     """Seconds per collected env step and per update (+ phases), best of 3 repeats."""
     spec = run_spec(f"env={env}", f"action_dim={k}", f"algo={algo}")
-    pop = build_population(spec)
+    pop, upd = build(spec)
     collect(pop, PopulationPolicy(pop, mode="random"), spec.horizon)  # the warm-up episode
     explore = PopulationPolicy(pop)
     step_s = [collect(pop, explore, spec.horizon) / spec.horizon for _ in range(3)]
-    upd = PopulationUpdater(pop)
     upd.update(16, episode=1)  # warm-up
     best: dict[str, float] | None = None
     for _ in range(3):
@@ -68,9 +68,8 @@ def ad_vs_ddpg(env: str, k: int, updates: int, repeats: int = 5) -> list[float]:
     updaters = {}
     for algo in ("ddpg", "ddpg_ad"):
         spec = run_spec(f"env={env}", f"action_dim={k}", f"algo={algo}", "train.episodes=6")
-        pop = build_population(spec)
+        pop, updaters[algo] = build(spec)
         collect(pop, PopulationPolicy(pop, mode="random"), spec.horizon)
-        updaters[algo] = PopulationUpdater(pop)
         updaters[algo].update(8, episode=1)  # warm-up
     ratios = []
     for _ in range(repeats):

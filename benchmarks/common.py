@@ -1,26 +1,33 @@
-"""Shared set-up of the training benchmarks: a run's spec from Hydra overrides, and filling a
-population's replay with collected episodes (the pieces ``python -m pdrl.run`` uses)."""
+"""Shared set-up of the training benchmarks: a run's spec from Hydra overrides, its population
+and learner, and filling a population's replay with collected episodes (the pieces
+``python -m pdrl.run`` uses)."""
 
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
-from pdrl.config import RunSpec, validate_config
-from pdrl.train.components import REPLAY_KEYS, Population, PopulationPolicy
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from pdrl.config import RunSpec, compose_spec
+from pdrl.train.components import (
+    REPLAY_KEYS,
+    Population,
+    PopulationPolicy,
+    build_population,
+    make_learner,
+)
+from pdrl.train.learners.base import Learner
 
 
 def run_spec(*overrides: str) -> RunSpec:
     """The validated spec of ``python -m pdrl.run <overrides>``, without a dashboard logger."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=[*overrides, "logger=none"])
-    return validate_config(OmegaConf.to_container(cfg, resolve=True))
+    return compose_spec(*overrides, "logger=none")
+
+
+def build(spec: RunSpec) -> tuple[Population, Learner]:
+    """The run's population and its algorithm's learner (as the trainer builds them)."""
+    pop = build_population(spec)
+    return pop, make_learner(spec, pop)
 
 
 def collect(pop: Population, policy: PopulationPolicy, steps: int) -> float:

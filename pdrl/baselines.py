@@ -31,7 +31,8 @@ from tensordict import TensorDictBase
 from torch import Tensor
 
 from pdrl.envs import ENV_NAMES, ENVS, make_env
-from pdrl.envs.base import FieldControlEnv, check_int
+from pdrl.envs.base import FieldControlEnv
+from pdrl.validation import check_int, check_number
 
 #: Default proportional gains (ours), tuned on the default constants: PDE Model 10 (per unit
 #: time; ``gain * dt = 0.5``, well inside the discrete stability limit ``gain * dt < 2``),
@@ -81,10 +82,8 @@ class ProportionalController:
     (it follows ``env.set_layout``)."""
 
     def __init__(self, env: FieldControlEnv, gain: float, setpoint: float = 0.0) -> None:
-        if not math.isfinite(gain) or gain < 0:
-            raise ValueError(f"gain must be a finite number >= 0, got {gain!r}")
         self.env = env
-        self.gain = float(gain)
+        self.gain = check_number("gain", gain, ge=0)
         self.setpoint = float(setpoint)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
@@ -138,7 +137,7 @@ def best_constant(
             spanning ``[ACTION_LOW, ACTION_HIGH]``.
         env_constants: overrides of the env's constants (see :func:`pdrl.envs.make_env`).
     """
-    episodes = check_int("episodes", episodes)
+    episodes = check_int("episodes", episodes, low=1)
     low, high = ENVS[name].ACTION_LOW, ENVS[name].ACTION_HIGH
     if values is None:
         grid = torch.linspace(low, high, CONSTANT_GRID_SIZE, dtype=torch.float64)
@@ -275,7 +274,6 @@ def main(argv: list[str] | None = None) -> None:
                 result = train_bptt(  # trained on other episodes than the scored ones
                     name,
                     k,
-                    model=None,
                     iterations=args.bptt,
                     seed=args.seed + TUNING_SEED_OFFSET,
                     eval_seed=args.seed,

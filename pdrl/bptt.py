@@ -9,8 +9,8 @@ reach on a domain when the dynamics are known, beside the baselines of :mod:`pdr
 Choices (ours): Adam; each iteration a batch of fresh training episodes (env seeded from
 ``seed``; the next episode of every env slot per iteration, never the evaluation episodes);
 the loss is minus the mean surrogate reward per step over the batch and the horizon; the
-gradient is clipped to norm :data:`MAX_GRAD_NORM` (the gradient of a 50-step rollout can
-spike when the dynamics amplify a perturbation, and clipping keeps single steps bounded);
+gradient is clipped to norm :data:`MAX_GRAD_NORM` (the gradient of a ``horizon``-step rollout
+can spike when the dynamics amplify a perturbation, and clipping keeps single steps bounded);
 the actor is initialised from torch's RNG seeded with ``seed`` inside ``fork_rng``, so the
 caller's global RNG is untouched. The trained actor is scored by its TRUE reward on the
 evaluation episodes, the same as :func:`pdrl.baselines.reference_scores` and
@@ -35,11 +35,13 @@ from tensordict.nn import TensorDictModule
 from torch import Tensor, nn
 from tqdm import tqdm
 
-from pdrl.agents import ModelConfig, make_actor
+from pdrl.agents import make_actor
 from pdrl.baselines import reference_scores, score
+from pdrl.config import RunSpec, compose_spec
 from pdrl.envs import ENV_NAMES, make_env
-from pdrl.envs.base import FieldControlEnv, check_int, check_number
+from pdrl.envs.base import FieldControlEnv
 from pdrl.train.rundir import atomic_write_bytes
+from pdrl.validation import check_int, check_number
 
 #: Gradient-norm clip of every update (ours).
 MAX_GRAD_NORM = 1.0
@@ -100,14 +102,33 @@ def surrogate_return(env: FieldControlEnv, actor: Actor, smoothing: float) -> Te
     return total / env.horizon
 
 
-def build_actor(
-    env: FieldControlEnv, model: ModelConfig, seed: int, device: str
-) -> TensorDictModule:
+def actor_spec(env_name: str, action_dim: int, overrides: tuple[str, ...] = ()) -> RunSpec:
+    """The training config of ``algo=ddpg_ad`` on ``env_name`` with ``overrides``: its
+    descriptor actor is the one BPTT trains, started at the mid-action (``initial_action``
+    null, as the committed references were computed) unless ``overrides`` say otherwise."""
+    return compose_spec(
+        f"env={env_name}",
+        f"action_dim={action_dim}",
+        "algo=ddpg_ad",
+        "logger=none",
+        "model.initial_action=null",
+        *overrides,
+    )
+
+
+def build_actor(env: FieldControlEnv, spec: RunSpec, seed: int, device: str) -> TensorDictModule:
     """The ``ddpg_ad`` actor for ``env``, initialised from ``seed`` (global RNG untouched)."""
     descriptor_dim = env.observation_spec["action_descriptors"].shape[-1]
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        actor = make_actor("ddpg_ad", env.grid_shape, env.action_spec, model, descriptor_dim)
+        actor = make_actor(
+            spec.algorithm.actor,
+            env.grid_shape,
+            env.action_spec,
+            spec.model,
+            descriptor_dim,
+            **spec.algo.actor_settings(),
+        )
     return actor.to(device)
 
 
@@ -134,7 +155,7 @@ def train_bptt(
     env_name: str,
     action_dim: int,
     *,
-    model: ModelConfig | None,
+    actor_overrides: tuple[str, ...] = (),
     iterations: int,
     batch_episodes: int = BATCH_EPISODES,
     lr: float = LR,
@@ -150,7 +171,8 @@ def train_bptt(
 
     Args:
         env_name / action_dim: the env (one of :data:`pdrl.envs.ENV_NAMES`) and its ``k``.
-        model: the actor's sizes (``None``: ``ModelConfig()``, the training default).
+        actor_overrides: config overrides (``model.hidden=16``, ``algo.local_channels=0``) of
+            the actor's sizes; the actor is ``ddpg_ad``'s as training builds it by default.
         iterations: Adam updates, each on one batch of ``batch_episodes`` fresh episodes.
         lr: Adam's learning rate.
         smoothing: the surrogate reward's width (see the env's ``_advance``), > 0.
@@ -160,11 +182,11 @@ def train_bptt(
         env_constants: overrides of the env's constants (see :func:`pdrl.envs.make_env`).
         progress: show a tqdm bar with the running surrogate reward.
     """
-    iterations = check_int("iterations", iterations)
-    batch_episodes = check_int("batch_episodes", batch_episodes)
-    eval_episodes = check_int("eval_episodes", eval_episodes)
-    lr = float(check_number("lr", lr, positive=True))
-    smoothing = float(check_number("smoothing", smoothing, positive=True))
+    iterations = check_int("iterations", iterations, low=1)
+    batch_episodes = check_int("batch_episodes", batch_episodes, low=1)
+    eval_episodes = check_int("eval_episodes", eval_episodes, low=1)
+    lr = check_number("lr", lr, gt=0)
+    smoothing = check_number("smoothing", smoothing, gt=0)
     if seed == eval_seed:
         raise ValueError(
             f"seed must differ from eval_seed (no training on the evaluation episodes), "
@@ -173,7 +195,8 @@ def train_bptt(
     constants = dict(env_constants or {})
     env = make_env(env_name, action_dim, batch_episodes, device, seed, **constants)
     eval_env = make_env(env_name, action_dim, eval_episodes, device, eval_seed, **constants)
-    actor = build_actor(env, model or ModelConfig(), seed, device)
+    spec = actor_spec(env_name, action_dim, actor_overrides)
+    actor = build_actor(env, spec, seed, device)
     initial_score = score(eval_env, actor, eval_seed)
     start = time.perf_counter()
     bar = tqdm(range(iterations), desc=f"bptt {env_name} k={action_dim}", disable=not progress)
@@ -212,25 +235,22 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument(
         "--local-channels",
         type=int,
-        default=ModelConfig.local_channels,
-        help="the actor's local read-out channels (0: the paper's head; see ModelConfig)",
+        default=None,
+        help="the actor's local read-out channels (0: the paper's head; default: training's)",
     )
     parser.add_argument("--out", type=Path, default=None, help="JSON summary to write")
     args = parser.parse_args(argv)
-    if args.local_channels < 0:
+    if args.local_channels is not None and args.local_channels < 0:
         parser.error(f"--local-channels must be >= 0, got {args.local_channels}")
+    local = () if args.local_channels is None else (f"algo.local_channels={args.local_channels}",)
+    given = ("iterations", "batch_episodes", "lr", "smoothing", "seed", "eval_seed")
     result = train_bptt(
         args.env,
         args.action_dim,
-        model=ModelConfig(local_channels=args.local_channels),
-        iterations=args.iterations,
-        batch_episodes=args.batch_episodes,
-        lr=args.lr,
-        smoothing=args.smoothing,
-        seed=args.seed,
-        eval_seed=args.eval_seed,
+        actor_overrides=local,
         eval_episodes=args.eval_episodes,
         device=args.device,
+        **{name: getattr(args, name) for name in given},
     )
     refs = reference_scores(
         args.env,
@@ -239,7 +259,8 @@ def main(argv: list[str] | None = None) -> dict:
         seed=args.eval_seed,
         device=args.device,
     )
-    summary = {**result.to_dict(), "local_channels": args.local_channels, "references": refs}
+    channels = actor_spec(args.env, args.action_dim, local).algo.local_channels
+    summary = {**result.to_dict(), "local_channels": channels, "references": refs}
     print(
         f"mean reward per step on {args.eval_episodes} eval episodes (seed {args.eval_seed}): "
         f"bptt {result.score:.4f} (initial {result.initial_score:.4f}), zero {refs['zero']:.4f}, "

@@ -12,10 +12,11 @@ controller, all on the same episodes (default: the run's own evaluation episodes
 Another layout (zero-shot): ``--action-dim K`` puts ``K`` actuators on the run's grid (the
 env's layout for ``K``, :func:`pdrl.envs.actuators.layout_for`); ``--jitter SIGMA`` moves every
 actuator centre by ``N(0, SIGMA^2)`` per coordinate (normalised units, seed ``--layout-seed``, kept
-inside the room) and re-partitions the floor among them (Voronoi). Only a ``ddpg_ad`` actor,
-which reads the descriptors, runs on another layout; ``ddpg``/``ddpg_sep`` have ``k`` fixed
-outputs and are refused. ``--gif PATH`` writes the first episode of the actor (field, actuator
-partition, reward per step). Exit status 0, or 2 with one ``error:`` line for bad input.
+inside the room) and re-partitions the floor among them (Voronoi). Only a descriptor actor
+(``ddpg_ad``, ``td3_ad``), which reads the descriptors, runs on another layout; the others
+have ``k`` fixed outputs and are refused. ``--gif PATH`` writes the first episode of the
+actor (field, actuator partition, reward per step). Exit status 0, or 2 with one ``error:``
+line for bad input.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import torch
 import yaml
 
 from pdrl.agents.io import actor_from_payload
+from pdrl.algorithms import ALGORITHMS
 from pdrl.baselines import ConstantAction, best_constant, proportional, score, zero_action
 from pdrl.envs import make_env
 from pdrl.envs.actuators import Layout, voronoi_layout
@@ -75,11 +77,12 @@ def build_env(
     constants = {k: v for k, v in config["env"].items() if k != "name"}
     trained_k = int(config["action_dim"])
     k = trained_k if action_dim is None else action_dim
-    if (k != trained_k or jitter > 0) and payload["algo"] != "ddpg_ad":
+    if (k != trained_k or jitter > 0) and payload.get("actor") != "descriptor":
+        transfers = [a.name for a in ALGORITHMS.values() if a.reads_descriptors]
         raise BadInput(
             f"--action-dim {k} / --jitter {jitter}: a {payload['algo']} actor has {trained_k} "
-            "fixed outputs and runs only on its training layout; only ddpg_ad reads the "
-            "action descriptors and runs on another layout"
+            f"fixed outputs and runs only on its training layout; only the descriptor actors "
+            f"({', '.join(transfers)}) read the action descriptors and run on another layout"
         )
     field_shape = tuple(payload["field_shape"])
     if constants.get("grid_size", 0) is None:  # PDE Model: keep the trained grid for any k

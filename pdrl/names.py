@@ -3,7 +3,6 @@ can reject a bad value before it imports torch, torchrl or wandb). The modules t
 each choice import their tuple from here."""
 
 ENV_NAMES = ("pde_model", "heat_invader")  # pdrl.envs.ENVS
-ALGO_NAMES = ("ddpg", "ddpg_sep", "ddpg_ad")  # pdrl.agents.factory.make_actor
 ENCODER_KINDS = ("auto", "mlp", "cnn")  # pdrl.agents.encoders
 CRITIC_KINDS = ("field", "concat")  # pdrl.agents.critic
 DESCRIPTOR_FEATURES = ("raw", "fourier")  # pdrl.agents.actors.DescriptorFeatures

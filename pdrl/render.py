@@ -60,7 +60,7 @@ def colour_limit(env: FieldControlEnv, fields: np.ndarray) -> float:
     """Symmetric colour limit for ``fields`` of ``env``: the largest ``|T|`` rounded up by
     :func:`nice_ceil` (so nothing saturates), and on Heat Invader at least ``2 T*`` (so the
     comfort band ``|T| <= T*`` fills at most the middle half of the colour bar)."""
-    floor = 2.0 * env.comfort_threshold if isinstance(env, HeatInvaderEnv) else 0.0
+    floor = 2.0 * env.params.comfort_threshold if isinstance(env, HeatInvaderEnv) else 0.0
     return nice_ceil(max(float(np.abs(fields).max()), floor, 1e-6))
 
 
@@ -133,7 +133,7 @@ def draw(
 
 
 def _threshold(env: FieldControlEnv) -> float | None:
-    return env.comfort_threshold if isinstance(env, HeatInvaderEnv) else None
+    return env.params.comfort_threshold if isinstance(env, HeatInvaderEnv) else None
 
 
 def render_frame(

@@ -15,12 +15,15 @@ from typing import Any
 
 from hydra import compose
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import Glob
 from hydra.errors import HydraException
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from pdrl.algorithms import ALGO_NAMES
 from pdrl.config import ConfigError, validate_config
+from pdrl.names import ENV_NAMES
 
 EXIT_BAD_INPUT = 2
 
@@ -33,6 +36,28 @@ def one_line(err: BaseException) -> str:
     return " ".join(text.split())
 
 
+GROUP_OPTIONS = {"env": ENV_NAMES, "algo": ALGO_NAMES}
+"""The options of the config groups a ``glob(...)`` sweep may range over (``conf/env``,
+``conf/algo``: the registries' names)."""
+
+
+def sweep_choices(lines: list[str]) -> dict[str, list[str]]:
+    """Each key's values in the override ``lines`` (later lines win for a key), as Hydra's
+    basic sweeper expands them: a sweep (``a,b``, ``range(...)``, ``glob(...)`` over a config
+    group's options) gives its values, a plain override its one value."""
+    choices: dict[str, list[str]] = {}
+    for override in OverridesParser.create().parse_overrides(lines):
+        key = override.get_key_element()
+        value = override.value()
+        if isinstance(value, Glob):
+            choices[key] = value.filter(list(GROUP_OPTIONS.get(key.lstrip("+~"), ())))
+        elif override.is_sweep_override():
+            choices[key] = list(override.sweep_string_iterator())
+        else:
+            choices[key] = [override.get_value_element_as_str()]
+    return choices
+
+
 def sweep_jobs(config: DictConfig) -> list[list[str]]:
     """The override list of every job Hydra's basic sweeper launches for ``config``, in its
     order: ``hydra.sweeper.params`` then the command line (which wins for a key in both),
@@ -40,14 +65,8 @@ def sweep_jobs(config: DictConfig) -> list[list[str]]:
     params = config.hydra.sweeper.get("params") or {}
     lines = [f"{k}={v}" for k, v in params.items()]
     lines += list(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))
-    choices: dict[str, list[str]] = {}
-    for override in OverridesParser.create().parse_overrides(lines):
-        key = override.get_key_element()
-        if override.is_sweep_override():
-            choices[key] = [f"{key}={v}" for v in override.sweep_string_iterator()]
-        else:
-            choices[key] = [f"{key}={override.get_value_element_as_str()}"]
-    return [list(job) for job in itertools.product(*choices.values())]
+    choices = [[f"{k}={v}" for v in values] for k, values in sweep_choices(lines).items()]
+    return [list(job) for job in itertools.product(*choices)]
 
 
 class ValidateSweep(Callback):

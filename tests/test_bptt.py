@@ -5,11 +5,10 @@ import json
 import pytest
 import torch
 
-from pdrl.agents import ModelConfig
-from pdrl.bptt import build_actor, main, surrogate_return, train_bptt
+from pdrl.bptt import actor_spec, build_actor, main, surrogate_return, train_bptt
 from pdrl.envs import make_env
 
-TINY = ModelConfig(hidden=16, head_hidden=8)
+TINY = ("model.hidden=16", "model.head_hidden=8")  # actor overrides
 
 
 def tiny_env(name: str = "pde_model", **kw):
@@ -69,7 +68,7 @@ def test_differentiable_step_rejects_bad_arguments():
     env.reset()
     with pytest.raises(ValueError, match="u must be a float32 tensor of shape"):
         env.differentiable_step(torch.zeros(2, 5), 0.1)
-    with pytest.raises(ValueError, match="smoothing must be > 0"):
+    with pytest.raises(ValueError, match=r"smoothing=.* is invalid: must be a finite number > 0"):
         env.differentiable_step(torch.zeros(2, 4), 0.0)
 
 
@@ -82,7 +81,7 @@ def test_rollout_gradient_matches_finite_differences(name):
     gradient passes through the advection sub-steps.
     """
     env = tiny_env(name, **({"fan_threshold": 0.1} if name == "heat_invader" else {}))
-    actor = build_actor(env, TINY, seed=0, device="cpu")
+    actor = build_actor(env, actor_spec(name, env.action_dim, TINY), seed=0, device="cpu")
     params = list(actor.parameters())
     gen = torch.Generator().manual_seed(1)
     direction = [torch.randn(p.shape, generator=gen) for p in params]
@@ -114,7 +113,7 @@ def train_tiny(**kw):
     return train_bptt(
         "heat_invader",
         4,
-        model=TINY,
+        actor_overrides=TINY,
         iterations=15,
         batch_episodes=4,
         lr=1e-2,
@@ -143,8 +142,8 @@ def test_training_leaves_the_global_rng_alone():
 def test_train_bptt_rejects_bad_arguments():
     with pytest.raises(ValueError, match="seed must differ from eval_seed"):
         train_tiny(eval_seed=0)
-    with pytest.raises(ValueError, match="iterations must be an int >= 1, got 0"):
-        train_bptt("pde_model", 4, model=TINY, iterations=0, seed=0)
+    with pytest.raises(ValueError, match="iterations=0 is invalid: must be an integer >= 1"):
+        train_bptt("pde_model", 4, actor_overrides=TINY, iterations=0, seed=0)
 
 
 def test_cli_writes_the_summary(tmp_path, capsys):

@@ -1,5 +1,6 @@
 """``python -m pdrl.evaluate``: a finished run's actor scored beside the references, on its own
-episodes or zero-shot on another layout (ddpg_ad only), and clear exit-2 errors."""
+episodes or zero-shot on another layout (the descriptor actors: ddpg_ad, td3_ad only), and
+clear exit-2 errors."""
 
 from __future__ import annotations
 
@@ -12,12 +13,14 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from pdrl.algorithms import ALGORITHMS
 from pdrl.config import validate_config
 from pdrl.envs.actuators import layout_for
 from pdrl.evaluate import EXIT_BAD_INPUT, jittered, main
 from pdrl.train import Trainer
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
+DESCRIPTOR_ALGOS = ", ".join(a.name for a in ALGORITHMS.values() if a.reads_descriptors)
 TINY = (
     "env=pde_model",
     "action_dim=16",
@@ -45,7 +48,7 @@ def _train(run_dir: Path, algo: str) -> Path:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
-    return {algo: _train(root / algo, algo) for algo in ("ddpg_ad", "ddpg")}
+    return {algo: _train(root / algo, algo) for algo in ("ddpg_ad", "td3_ad", "ddpg")}
 
 
 def test_the_actor_row_repeats_the_runs_final_evaluation(runs, capsys):
@@ -60,9 +63,10 @@ def test_the_actor_row_repeats_the_runs_final_evaluation(runs, capsys):
     assert "proportional" in capsys.readouterr().out
 
 
-def test_ddpg_ad_runs_zero_shot_on_other_layouts(runs, tmp_path):
-    other_k = main([str(runs["ddpg_ad"]), "--action-dim", "4"])
-    moved = main([str(runs["ddpg_ad"]), "--jitter", "0.05", "--gif", str(tmp_path / "ep.gif")])
+@pytest.mark.parametrize("algo", ["ddpg_ad", "td3_ad"])
+def test_descriptor_actors_run_zero_shot_on_other_layouts(runs, algo, tmp_path):
+    other_k = main([str(runs[algo]), "--action-dim", "4"])
+    moved = main([str(runs[algo]), "--jitter", "0.05", "--gif", str(tmp_path / "ep.gif")])
     for results in (other_k, moved):
         assert all(math.isfinite(v) and v < 0 for v in results.values())
     assert (tmp_path / "ep.gif").stat().st_size > 0
@@ -78,17 +82,16 @@ def test_jittered_layout_moves_the_centres_and_keeps_every_region():
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("algo", "args", "message"),
     [
-        (["--action-dim", "4"], "a ddpg actor has 16 fixed outputs"),
-        (["--jitter", "0.1"], "only ddpg_ad reads the action descriptors"),
-        (["--jitter", "-1"], "--jitter must be >= 0, got -1.0"),
-        (["--action-dim", "0"], "--action-dim must be >= 1, got 0"),
-        (["--action-dim", "7"], "env=pde_model with action_dim=7"),
+        ("ddpg", ["--action-dim", "4"], "a ddpg actor has 16 fixed outputs"),
+        ("ddpg", ["--jitter", "0.1"], f"only the descriptor actors ({DESCRIPTOR_ALGOS}) read the"),
+        ("ddpg_ad", ["--jitter", "-1"], "--jitter must be >= 0, got -1.0"),
+        ("ddpg_ad", ["--action-dim", "0"], "--action-dim must be >= 1, got 0"),
+        ("ddpg_ad", ["--action-dim", "7"], "env=pde_model with action_dim=7"),
     ],
 )
-def test_bad_input_exits_2_with_one_error_line(runs, args, message, capsys):
-    algo = "ddpg" if "fixed outputs" in message or "descriptors" in message else "ddpg_ad"
+def test_bad_input_exits_2_with_one_error_line(runs, algo, args, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main([str(runs[algo]), *args])
     assert exit_info.value.code == EXIT_BAD_INPUT

@@ -16,13 +16,15 @@ from pathlib import Path
 
 import pytest
 
+from pdrl.algorithms import ALGO_NAMES
 from pdrl.analysis import load_sweep
 from pdrl.analysis.plot import plot_sweep
 from pdrl.analysis.runs import expected_grid, sweep_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE_DIMS = (4, 9)
-ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")
+PAPER_ALGOS = ("ddpg", "ddpg_sep", "ddpg_ad")  # Figures 1 and 2
+ALGOS = ALGO_NAMES  # the smoke sweep: every algorithm of the registry
 SEEDS = (0, 1)
 
 PAPER_GRIDS = {
@@ -47,13 +49,18 @@ def compose(*overrides: str) -> dict:
 def test_experiment_configs_define_the_paper_grids(experiment):
     cfg = compose(f"+experiment={experiment}")
     env, dims, seeds = PAPER_GRIDS[experiment]
-    assert sweep_grid(cfg) == sorted((env, k, a, s) for k in dims for a in ALGOS for s in seeds)
+    algos = ALGOS if experiment == "smoke" else PAPER_ALGOS
+    assert sweep_grid(cfg) == sorted((env, k, a, s) for k in dims for a in algos for s in seeds)
     assert cfg["hydra"]["sweep"]["dir"].startswith(f"sweeps/{experiment}_")
     assert "seed" not in cfg["hydra"]["sweeper"]["params"]  # one population per cell
     assert (cfg["seed"], cfg["population"]) == (0, len(seeds))
     assert "joblib" in cfg["hydra"]["launcher"]["_target_"].lower()
     if experiment != "smoke":
         assert cfg["train"]["episodes"] == 200
+
+
+def test_the_algo_config_group_is_the_registry():
+    assert sorted(p.stem for p in (ROOT / "conf" / "algo").glob("*.yaml")) == sorted(ALGO_NAMES)
 
 
 def test_slurm_launcher_keys_are_overridable():
@@ -162,8 +169,10 @@ def test_a_sweep_with_one_bad_job_fails_before_any_job_starts(tmp_path):
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error: sweep job")]
-    assert len(errors) == 9  # of 2 x 2 x 3 jobs, only action_dim=4 seed=0 is valid
+    jobs = 2 * 2 * len(ALGOS)  # only action_dim=4 seed=0 is valid, for each algorithm
+    bad = jobs - len(ALGOS)
+    assert len(errors) == bad
     assert any("action_dim=0 is invalid" in e for e in errors)
     assert any("seed='x' is invalid" in e for e in errors)
-    assert "9 of 12 sweep jobs are invalid; nothing was started" in proc.stderr
+    assert f"{bad} of {jobs} sweep jobs are invalid; nothing was started" in proc.stderr
     assert not sweep_dir.exists()  # no sweep folder, no run folder

@@ -1,7 +1,7 @@
 # @package _global_
 # Smoke test of the sweep machinery (CI, notebook): Figure 1's grid shape at toy size:
-# PDE Model on 2x2 and 3x3 grids, the three algorithms, 2 seeds (one population of 2 per
-# cell: 6 processes, 12 runs), 3 episodes of 10 steps.
+# PDE Model on 2x2 and 3x3 grids, every algorithm of the registry, 2 seeds (one population
+# of 2 per cell: 10 processes, 20 runs), 3 episodes of 10 steps.
 #   python -m pdrl.run -m +experiment=smoke && make figures
 defaults:
   - override /env: pde_model
@@ -29,4 +29,4 @@ hydra:
   sweeper:
     params:
       action_dim: 4,9
-      algo: ddpg,ddpg_sep,ddpg_ad
+      algo: glob(*)          # every algorithm of conf/algo (the registry)

@@ -1,15 +1,17 @@
-"""Encoders, the paper's three actors (ddpg, ddpg_sep, ddpg_ad), the critic and noise."""
+"""Encoders, the actors (joint, separate, descriptor: see :mod:`pdrl.algorithms`), the critics
+and the exploration noise."""
 
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
 from pdrl.agents.critic import ConcatCritic, FieldCritic
 from pdrl.agents.encoders import CNNEncoder, MLPEncoder, make_encoder
 from pdrl.agents.ensemble import SharedInputEnsemble
-from pdrl.agents.exploration import NoiseConfig, PopulationNoise
-from pdrl.agents.factory import ModelConfig, action_bounds, make_actor, make_critic
-from pdrl.names import ALGO_NAMES, CRITIC_KINDS
+from pdrl.agents.exploration import PopulationNoise
+from pdrl.agents.factory import ACTORS, action_bounds, make_actor, make_critic
+from pdrl.names import CRITIC_KINDS
+from pdrl.schema import ModelConfig, NoiseConfig
 
 __all__ = [
-    "ALGO_NAMES",
+    "ACTORS",
     "CNNEncoder",
     "CRITIC_KINDS",
     "ConcatCritic",

@@ -7,22 +7,22 @@ layer"): ``encoder(x) -> f (h)`` -> first head layer (width ``m``, ReLU) -> outp
 * :class:`DDPGActor` (``ddpg``): ``Linear(h, m)`` -> ``Linear(m, k)``.
 * :class:`DescriptorActor` (``ddpg_ad``): ``pi(x, c) -> R`` evaluated at every descriptor ``c``;
   the first head layer reads ``[f, phi(c), F(x)(c)]`` and the output layer is ``Linear(m, 1)``.
-  ``F(x)(c)`` (``model.local_features``) is a spatial feature map of the field read at ``c``, so
-  the actor can express local feedback ("cool where it is hot"), which a global code plus a
-  term in ``c`` can hardly compute.
+  ``F(x)(c)`` (``algo.local_channels`` channels, 0 = none) is a spatial feature map of the field
+  read at ``c``, so the actor can express local feedback ("cool where it is hot"), which a
+  global code plus a term in ``c`` can hardly compute.
 * :class:`SeparateActor` (``ddpg_sep``): ``k`` separate head networks
   ``Linear(h, m_sep) -> ReLU -> Linear(m_sep, 1)``, one per action dimension, as one batched
   ensemble (:class:`~pdrl.agents.ensemble.SharedInputEnsemble`).
 
-**Choice for ddpg_sep** (documented, measured): the ``k`` networks SHARE the state encoder
-and own everything after it. Giving each of ``k = 256`` networks its own copy of the encoder
-would cost ``k`` times the encoder (about 0.5 G multiply-adds per 64-sample batch for the
-PDE Model's MLP, far worse for the 50x50 CNN) and cannot fit one update per env step on a
-CPU; what distinguishes ``ddpg_sep`` from ``ddpg`` (whose head hidden layer is shared by all
-actions) is that no parameter after the encoder is shared between action dimensions, so the
-gradient of action ``i`` with respect to head network ``j != i`` is zero. The per-network
-width ``m_sep`` (``algo.sep_hidden``) is smaller than ``m``: the ensemble has ``k * m_sep`` hidden
-units in total (2048 at ``k = 256`` with the default 8), and its cost grows as ``k * h * m_sep``.
+**Choice for ddpg_sep** (ours): the ``k`` networks SHARE the state encoder and own everything
+after it. Giving each of the ``k`` networks its own copy of the encoder would multiply the
+encoder's cost (forward and backward) by ``k``, too much for one update per env step on a CPU
+(``benchmarks/bench_train.py`` times ``ddpg_sep``'s updates with the shared encoder). What
+distinguishes ``ddpg_sep`` from ``ddpg`` (whose head hidden layer is shared by all actions) is
+that no parameter after the encoder is shared between action dimensions, so the gradient of
+action ``i`` with respect to head network ``j != i`` is zero. The per-network width ``m_sep``
+is the config field ``algo.sep_hidden`` (its value: ``conf/algo/ddpg_sep.yaml``); the
+ensemble has ``k * m_sep`` hidden units in total, and its cost grows as ``k * h * m_sep``.
 """
 
 from __future__ import annotations

@@ -1,13 +1,15 @@
 """State encoders: a temperature field ``(..., H, W)`` -> a feature vector ``(..., hidden)``.
 
-One family is shared by every actor and by the critic (paper sec. 7: the three actors differ
-only in their output layer), so a comparison between algorithms never hinges on the encoder.
+One family is shared by every actor and by the ``concat`` critic (paper sec. 7: the three
+actors differ only in their output layer), so a comparison between algorithms never hinges on
+the encoder. The ``field`` critic reads the field through :class:`FieldFeatureMap` instead.
 
 * ``mlp``: flatten -> ``layers`` x (Linear, ReLU). Cheap and sufficient for the PDE Model's
   small ``d x d`` grids (36..256 cells).
 * ``cnn``: a patchify convolution (kernel = stride = ``patch``) mapping 50x50 to a 10x10 map
-  of 8 features, then the same ``layers`` x (Linear, ReLU) on the flattened map. About 0.12 M
-  multiply-adds per 50x50 field: one update per env step stays affordable on one CPU thread.
+  of ``channels`` features, then the same ``layers`` x (Linear, ReLU) on the flattened map: one
+  small layer before the MLP, so one update per env step stays affordable on one CPU thread
+  (``benchmarks/bench_train.py`` times the updates on Heat Invader's 50x50 fields).
 * ``auto``: ``mlp`` when ``H * W <= MLP_MAX_CELLS`` (up to 32x32), else ``cnn``.
 
 :class:`FieldFeatureMap` is the spatial trunk of the field critic and of the descriptor actor's
@@ -83,9 +85,10 @@ class CNNEncoder(_FieldEncoder):
     """Patchify convolution (kernel = stride = ``patch``), ReLU, then the MLP on the patches.
 
     ``patch`` defaults to ``ceil(min(H, W) / 10)`` (5 for 50x50: a 10x10 map of ``channels``
-    learned patch features, each patch 0.1 x 0.1 of the floor, as fine as the densest paper
-    layout's actuators). One strided layer instead of a stack of 3x3 convolutions keeps the
-    backward pass, the larger part of a DDPG update, cheap on a CPU.
+    learned patch features, each patch 0.1 x 0.1 of the floor, the size of an actuator region
+    of the paper's 10x10 layout; the 10x20 layout's regions are half as wide). One strided
+    layer instead of a stack of 3x3 convolutions keeps the backward pass of a DDPG update cheap
+    on a CPU.
     """
 
     def __init__(
@@ -120,9 +123,10 @@ class FieldFeatureMap(nn.Module):
     linear map plus a linear term in its centre's coordinates ``(x, y) in (0, 1)`` (so walls and
     the fan's circulation can be told apart), then ``depth`` ``3x3`` convolutions (zero padding)
     widen each cell's view to ``(2 depth + 1)^2`` patches. Every layer is followed by a ReLU.
-    The patchify layer is a reshape and a matrix product: on CPU that is much cheaper in the
-    backward pass
-    (needed for ``dQ/du``) than a strided ``nn.Conv2d`` (see ``benchmarks/bench_critic.py``).
+    The patchify layer is a reshape and a matrix product rather than a strided ``nn.Conv2d``,
+    whose backward pass (needed for ``dQ/du``) is the more expensive one on CPU;
+    ``benchmarks/bench_critic.py`` times the field critic's whole update (against the
+    ``concat`` critic), not this choice alone.
     """
 
     def __init__(

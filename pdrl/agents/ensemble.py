@@ -20,7 +20,8 @@ class SharedInputEnsemble(nn.Module):
     ``(N, h) @ (h, k*m)`` (weights stored as ``(h, k, m)`` so no transpose is needed); the
     output layers are an elementwise product and a sum over ``m``. This is the same function
     as a Python loop over ``k`` ``nn.Sequential(Linear(h, m), ReLU(), Linear(m, 1))``
-    (:meth:`member` builds such a copy) at a small fraction of its cost.
+    (:meth:`member` builds such a copy), without the loop's ``k`` small kernel calls per layer
+    (``benchmarks/bench_train.py`` times the two, forward and backward).
 
     Shapes: ``forward(x: (N, h)) -> (N, k)``. Initialisation: hidden layer like ``nn.Linear``
     (``U(+-1/sqrt(h))``), output layer ``U(+-3e-3)``.

@@ -3,34 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 
 from pdrl.names import NOISE_KINDS
-
-
-@dataclass(frozen=True)
-class NoiseConfig:
-    """Exploration noise, in units of the action half-range ``(high - low) / 2``.
-
-    ``sigma`` falls linearly from ``sigma_init`` to ``sigma_end`` over ``anneal_frames`` env
-    frames, then stays. ``gaussian``: i.i.d. ``N(0, (sigma * half_range)^2)`` per action dim
-    and step. ``ou``: ``sigma`` times an Ornstein-Uhlenbeck process
-    (``theta``, ``dt``, diffusion ``half_range``) that restarts at each episode. The noisy
-    action is clipped to the bounds. ``correlation_length`` (Gaussian only; normalised length,
-    0 = i.i.d.): the noise of actuators ``i, j`` has correlation
-    ``exp(-|c_i - c_j|^2 / (2 l^2))`` over their centres ``c``, so it does not average out
-    over space.
-    """
-
-    kind: str = "gaussian"
-    sigma_init: float = 0.5
-    sigma_end: float = 0.05
-    anneal_frames: int = 2500
-    ou_theta: float = 0.15
-    ou_dt: float = 0.01
-    correlation_length: float = 0.0
+from pdrl.schema import NoiseConfig
 
 
 def correlation_factor(centres: torch.Tensor, length: float) -> torch.Tensor:
@@ -47,6 +24,15 @@ def correlation_factor(centres: torch.Tensor, length: float) -> torch.Tensor:
 class PopulationNoise:
     """The noise of ``N`` members x ``E`` envs: ``(N, E, k)`` actions in, noisy actions out.
 
+    In units of the action half-range ``(high - low) / 2``. ``sigma`` falls linearly from
+    ``sigma_init`` to ``sigma_end`` over ``anneal_episodes * frames_per_episode`` env frames,
+    then stays. ``gaussian``: i.i.d. ``N(0, (sigma * half_range)^2)`` per action dim and step.
+    ``ou``: ``sigma`` times an Ornstein-Uhlenbeck process (``ou_theta``, ``ou_dt``, diffusion
+    ``half_range``) that restarts at each episode. ``correlation_length`` (Gaussian only;
+    normalised length, 0 = i.i.d.): the noise of actuators ``i, j`` has correlation
+    ``exp(-|c_i - c_j|^2 / (2 l^2))`` over their ``centres`` ``c``, so it does not average out
+    over space. The noisy action is clipped to the bounds.
+
     Member ``i``'s noise is drawn from ``generators[i]`` only, so it does not depend on the
     other members. The schedule (``step``) is shared: every member has trained the same number
     of frames. State for a checkpoint: :meth:`state_dict` (the annealed frames; the OU process
@@ -56,6 +42,7 @@ class PopulationNoise:
     def __init__(
         self,
         noise: NoiseConfig,
+        frames_per_episode: int,
         low: torch.Tensor,
         high: torch.Tensor,
         centres: torch.Tensor | None = None,
@@ -65,7 +52,7 @@ class PopulationNoise:
         self.cfg = noise
         self.low, self.high = low, high
         self.half_range = float(((high - low) / 2).max())
-        self.anneal_frames = max(1, int(noise.anneal_frames))
+        self.anneal_frames = max(1, noise.anneal_episodes * int(frames_per_episode))
         self.frames = 0
         self.mixing = None
         if noise.correlation_length > 0:

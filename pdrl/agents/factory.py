@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
@@ -12,40 +10,13 @@ from torchrl.data import Bounded
 from pdrl.agents.actors import DDPGActor, DescriptorActor, SeparateActor
 from pdrl.agents.critic import ConcatCritic, FieldCritic
 from pdrl.agents.encoders import make_encoder
-from pdrl.names import ALGO_NAMES, CRITIC_KINDS
+from pdrl.names import CRITIC_KINDS
+from pdrl.schema import ModelConfig
 
 OBS_KEY = "observation"
 DESCRIPTOR_KEY = "action_descriptors"
 ACTION_KEY = "action"
 VALUE_KEY = "state_action_value"
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    """Network sizes shared by the three actors and the critic (ours; the paper gives none).
-
-    ``hidden`` (h): encoder width, also the critic's hidden width; ``encoder_layers``: MLP
-    encoder depth; ``head_hidden`` (m): first head layer of ``ddpg``/``ddpg_ad``;
-    ``sep_hidden``: hidden width of each of ``ddpg_sep``'s ``k`` head networks;
-    ``descriptor_features``: ``raw`` (the paper's ``c``) or ``fourier`` features of ``c``;
-    ``critic``: one of :data:`CRITIC_KINDS` (``field``: on ``[T, A(u), T A(u)]``; ``concat``:
-    DDPG's);
-    ``critic_channels``: feature channels of the field critic; ``local_channels``: channels of
-    ``ddpg_ad``'s local read-out of the field at each descriptor (0 = none, the paper's head);
-    ``initial_action``: the action every actor starts near (action units; ``None`` = mid).
-    """
-
-    encoder: str = "auto"
-    hidden: int = 128
-    encoder_layers: int = 2
-    head_hidden: int = 32
-    sep_hidden: int = 8
-    descriptor_features: str = "raw"
-    fourier_freqs: int = 4
-    critic: str = "field"
-    critic_channels: int = 16
-    local_channels: int = 8
-    initial_action: float | None = None
 
 
 def action_bounds(action_spec: Bounded) -> tuple[torch.Tensor, torch.Tensor]:
@@ -56,42 +27,70 @@ def action_bounds(action_spec: Bounded) -> tuple[torch.Tensor, torch.Tensor]:
     return low, high
 
 
+def _joint(encoder, k, low, high, model: ModelConfig, start, descriptor_dim) -> nn.Module:
+    return DDPGActor(encoder, k, model.head_hidden, low, high, start)
+
+
+def _separate(encoder, k, low, high, model: ModelConfig, start, descriptor_dim, *, sep_hidden):
+    return SeparateActor(encoder, k, sep_hidden, low, high, start)
+
+
+def _descriptor(
+    encoder,
+    k,
+    low,
+    high,
+    model: ModelConfig,
+    start,
+    descriptor_dim,
+    *,
+    descriptor_features,
+    fourier_freqs,
+    local_channels,
+):
+    return DescriptorActor(
+        encoder,
+        descriptor_dim,
+        model.head_hidden,
+        low,
+        high,
+        descriptor_features,
+        fourier_freqs,
+        local_channels or None,
+        start,
+    )
+
+
+ACTORS = {"joint": _joint, "separate": _separate, "descriptor": _descriptor}
+"""Actor kind (:attr:`pdrl.algorithms.Algorithm.actor`) -> builder ``(encoder, k, low, high,
+model, initial_action, descriptor_dim, **settings) -> nn.Module``; ``settings`` are the
+algorithm config's ``actor=True`` fields."""
+
+
 def make_actor(
-    algo: str,
+    kind: str,
     field_shape: tuple[int, int],
     action_spec: Bounded,
     model: ModelConfig,
     descriptor_dim: int = 2,
+    **settings: object,
 ) -> TensorDictModule:
-    """The deterministic policy of ``algo`` as a ``TensorDictModule`` writing ``"action"``.
+    """The deterministic policy of actor ``kind`` (:data:`ACTORS`) as a ``TensorDictModule``
+    writing ``"action"``; ``settings``: the algorithm's actor settings
+    (:meth:`pdrl.schema.AlgoConfig.actor_settings`).
 
-    ``ddpg``/``ddpg_sep`` read ``"observation"``; ``ddpg_ad`` also reads
-    ``"action_descriptors"`` and so works for any number of descriptors.
+    The ``descriptor`` actor also reads ``"action_descriptors"`` and so works for any number
+    of descriptors; the others read ``"observation"`` only.
     """
-    if algo not in ALGO_NAMES:
-        raise ValueError(f"algo.name={algo!r} is not one of {ALGO_NAMES}")
+    if kind not in ACTORS:
+        raise ValueError(f"actor kind {kind!r} is not one of {list(ACTORS)}")
     low, high = action_bounds(action_spec)
     k = action_spec.shape[-1]
     encoder = make_encoder(model.encoder, field_shape, model.hidden, model.encoder_layers)
-    start = model.initial_action
-    if algo == "ddpg":
-        net = DDPGActor(encoder, k, model.head_hidden, low, high, start)
-    elif algo == "ddpg_sep":
-        net = SeparateActor(encoder, k, model.sep_hidden, low, high, start)
-    else:
-        net = DescriptorActor(
-            encoder,
-            descriptor_dim,
-            model.head_hidden,
-            low,
-            high,
-            model.descriptor_features,
-            model.fourier_freqs,
-            model.local_channels or None,
-            start,
-        )
-        return TensorDictModule(net, in_keys=[OBS_KEY, DESCRIPTOR_KEY], out_keys=[ACTION_KEY])
-    return TensorDictModule(net, in_keys=[OBS_KEY], out_keys=[ACTION_KEY])
+    build = ACTORS[kind]
+    net = build(encoder, k, low, high, model, model.initial_action, descriptor_dim, **settings)
+    in_keys = [OBS_KEY, DESCRIPTOR_KEY] if kind == "descriptor" else [OBS_KEY]
+    return TensorDictModule(net, in_keys=in_keys, out_keys=[ACTION_KEY])
 
 
 def make_critic(

@@ -31,6 +31,7 @@ from pdrl.analysis.runs import (
     References,
     Run,
 )
+from pdrl.validation import check_int
 
 TRAIN_METRIC = "mean_reward"
 """metrics.csv column of the training episodes' mean reward per step (the paper's y axis)."""
@@ -90,13 +91,6 @@ class FinalPerformance:
     metric: str
 
 
-def check_positive_int(name: str, value: object) -> int:
-    """``value`` if it is an int >= 1 (not a bool), else ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a positive int (episodes), got {value!r}")
-    return value
-
-
 def trailing_average(values: np.ndarray, window: int) -> np.ndarray:
     """Trailing moving average along the last axis (episodes), ignoring NaN.
 
@@ -104,7 +98,7 @@ def trailing_average(values: np.ndarray, window: int) -> np.ndarray:
     start, where the window is cut short); it stays NaN where ``values[..., j]`` is NaN.
     ``window = 1`` returns a copy. ``values``: any shape ``(..., E)``; returns the same shape.
     """
-    check_positive_int("window", window)
+    check_int("window", window, low=1)
     values = np.asarray(values, dtype=np.float64)
     present = ~np.isnan(values)
     sums = np.cumsum(np.where(present, values, 0.0), axis=-1)
@@ -170,7 +164,7 @@ def learning_curves(
     average over ``N`` episodes (:func:`trailing_average`); the mean and s.e. over seeds are
     taken of the smoothed values. Episodes where no seed logged ``column`` are left out.
     """
-    check_positive_int("smooth", smooth)
+    check_int("smooth", smooth, low=1)
     curves = {}
     for (env, k, algo), cell_runs in group_by_cell(runs).items():
         values = trailing_average(seed_matrix(cell_runs, column), smooth)
@@ -195,7 +189,7 @@ def final_performance(
     every episode of the window count, so a seed stopped early is never averaged over a
     different window than the others.
     """
-    check_positive_int("last", last)
+    check_int("last", last, low=1)
     rows = []
     for (env, k, algo), cell_runs in group_by_cell(runs).items():
         values = seed_matrix(cell_runs, column)

@@ -1,15 +1,9 @@
-"""Display names and plotting order of the paper's algorithms and environments."""
+"""Display names, colours and plotting order of the algorithms (from the registry
+:mod:`pdrl.algorithms`), the environments and the reference controllers."""
 
 from __future__ import annotations
 
-ALGO_LABELS = {
-    "ddpg": "DDPG",
-    "ddpg_sep": "DDPG with Separate NN",
-    "ddpg_ad": "DDPG with Action Descriptors",
-}
-"""Legend labels used in the paper's Figures 1 and 2, in plotting order."""
-
-ALGO_COLORS = {"ddpg": "tab:blue", "ddpg_sep": "tab:orange", "ddpg_ad": "tab:green"}
+from pdrl.algorithms import ALGORITHMS
 
 ENV_TITLES = {"pde_model": "PDE Model", "heat_invader": "Heat Invader"}
 
@@ -31,8 +25,16 @@ REFERENCE_STYLES = {
 
 
 def algo_label(algo: str) -> str:
-    """The paper's name for ``algo``, or ``algo`` itself for an algorithm it does not have."""
-    return ALGO_LABELS.get(algo, algo)
+    """The registry's label of ``algo`` (the paper's name for its three), or ``algo`` itself
+    for an algorithm the registry lacks."""
+    entry = ALGORITHMS.get(algo)
+    return algo if entry is None else entry.label
+
+
+def algo_color(algo: str) -> str | None:
+    """The registry's colour of ``algo`` (``None``: matplotlib's next)."""
+    entry = ALGORITHMS.get(algo)
+    return None if entry is None else entry.color
 
 
 def env_title(env: str) -> str:
@@ -46,6 +48,6 @@ def reference_label(key: str) -> str:
 
 
 def algo_sort_key(algo: str) -> tuple[int, str]:
-    """Sort the paper's algorithms in its order, then any other algorithm by name."""
-    order = list(ALGO_LABELS)
+    """Sort the algorithms in the registry's order, then any other algorithm by name."""
+    order = list(ALGORITHMS)
     return (order.index(algo) if algo in order else len(order), algo)

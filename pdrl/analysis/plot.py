@@ -47,14 +47,13 @@ from pdrl.analysis.aggregate import (
     EVAL_METRIC,
     TRAIN_METRIC,
     Curve,
-    check_positive_int,
     final_performance,
     learning_curves,
     panel_references,
 )
 from pdrl.analysis.labels import (
-    ALGO_COLORS,
     REFERENCE_STYLES,
+    algo_color,
     algo_label,
     algo_sort_key,
     env_title,
@@ -76,6 +75,7 @@ from pdrl.analysis.runs import (
     read_reference_file,
     read_run_references,
 )
+from pdrl.validation import check_choice, check_int
 
 MAX_COLUMNS = 4
 PANEL_SIZE = (4.2, 3.4)  # inches per panel
@@ -83,6 +83,11 @@ METRIC_CHOICES = {"mean_reward": (TRAIN_METRIC,), "eval_mean_reward": (EVAL_METR
 METRIC_CHOICES["both"] = METRIC_CHOICES["mean_reward"] + METRIC_CHOICES["eval_mean_reward"]
 """``--metric`` value -> the metrics.csv columns drawn, each in its own figure."""
 FIGURE_SUFFIX = {TRAIN_METRIC: "", EVAL_METRIC: "_eval"}
+REWARD_LABEL = "Mean reward per step"
+"""The y label of every reward plot: ``mean_reward`` (a training episode) and
+``eval_mean_reward`` (the evaluation episodes) are mean rewards per env step."""
+EPISODE_LABEL = "Number of Episodes"
+"""The x label of every learning curve (training episodes so far)."""
 
 
 def _new_figure(n_panels: int) -> tuple[Figure, list]:
@@ -100,8 +105,8 @@ def _new_figure(n_panels: int) -> tuple[Figure, list]:
 def y_label(curve: Curve) -> str:
     """The y axis label of ``curve``'s metric, naming the smoothing window if any."""
     base = {
-        TRAIN_METRIC: "Mean reward per step\n(training episodes)",
-        EVAL_METRIC: "Mean reward per step\n(deterministic evaluation)",
+        TRAIN_METRIC: f"{REWARD_LABEL}\n(training episodes)",
+        EVAL_METRIC: f"{REWARD_LABEL}\n(deterministic evaluation)",
     }.get(curve.metric, curve.metric)
     if curve.smooth > 1:
         return f"{base}\n(moving average over {curve.smooth} episodes)"
@@ -142,7 +147,7 @@ def plot_env(
             (c for c in curves if c.action_dim == k), key=lambda c: algo_sort_key(c.algo)
         )
         for c in panel:
-            color = ALGO_COLORS.get(c.algo)
+            color = algo_color(c.algo)
             label = f"{algo_label(c.algo)} (n={int(c.n.max())})"
             (line,) = ax.plot(c.episodes, c.mean, label=label, color=color, lw=1.5, **style)
             band = np.isfinite(c.se)
@@ -158,7 +163,7 @@ def plot_env(
         draw_references(ax, (references or {}).get((curves[0].env, k), {}))
         ax.set_title(f"({chr(ord('a') + i)}) {env}: action dimension = {k}", fontsize=10)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.set_xlabel("Number of Episodes")
+        ax.set_xlabel(EPISODE_LABEL)
         ax.set_ylabel(y_label(panel[0]))
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small", loc="best")
@@ -217,10 +222,9 @@ def plot_sweep(
     ``references``: BPTT reference files to add to those found in the sweep (a file that
     cannot be read raises ``RunLoadError`` before anything is written).
     """
-    if metric not in METRIC_CHOICES:
-        raise ValueError(f"metric must be one of {sorted(METRIC_CHOICES)}, got {metric!r}")
+    check_choice("metric", metric, sorted(METRIC_CHOICES))
     for name, value in (("smooth", smooth), ("last", last), ("last_evals", last_evals)):
-        check_positive_int(name, value)
+        check_int(name, value, low=1)
     sweep = load_sweep(sweep_dir)
     refs = sweep_references(sweep, references)
     out = Path(out_dir) if out_dir is not None else sweep.root / "figures"
@@ -279,8 +283,8 @@ def plot_run(run_dir: str | os.PathLike) -> Path:
             warnings.warn(f"no reference lines: {err}", stacklevel=2)
     ax.set_title(_run_title(run_dir), fontsize=10)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("Episode")
-    ax.set_ylabel("Mean Reward Per Step")
+    ax.set_xlabel(EPISODE_LABEL)
+    ax.set_ylabel(REWARD_LABEL)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
     if pairs is not None:

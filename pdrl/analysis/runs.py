@@ -1,9 +1,10 @@
 """Load the run folders of a sweep from disk, tolerating incomplete, failed and corrupt runs.
 
-A run folder (its contract: :mod:`pdrl.train.trainer` and README) is any directory holding a
-``config.yaml`` next to a ``metrics.csv`` or a ``status.json``; a sweep is a directory tree of
-them (``<sweep>/<env>/k<action_dim>/<algo>/seed<seed>/``). Loading never raises on a bad run:
-a folder whose files cannot be read is returned as a :class:`Skipped` entry with the reason,
+A run folder (its contract: :mod:`pdrl.train.rundir`, :mod:`pdrl.train.trainer` and the
+README) is any directory holding a ``config.yaml`` next to a ``metrics.csv`` or a
+``status.json``; a sweep is a directory tree of them
+(``<sweep>/<env>/k<action_dim>/<algo>/seed<seed>/``). Loading never raises on a bad run: a
+folder whose files cannot be read is returned as a :class:`Skipped` entry with the reason,
 and a run that is still running, stopped early or failed is loaded with its
 :attr:`Run.problem` set, so the caller decides whether to use its episodes.
 
@@ -82,10 +83,11 @@ class Run:
 
     ``metrics`` maps every column of ``metrics.csv`` to a float64 array of shape ``(E,)``
     where ``E`` is the number of episodes written so far; row ``i`` is episode ``i + 1``
-    (rewards are mean reward per env step over the episode; empty cells are NaN).
-    ``state`` is the ``status.json`` state, or ``"unknown"`` when that file is absent or
-    unreadable. ``notes`` records repairs made while reading (a half-written last row, rows
-    written twice by a resumed run).
+    (``mean_reward`` and ``eval_mean_reward`` are mean rewards per env step; empty cells are
+    NaN). ``state`` is the ``status.json`` state, or ``"unknown"`` when that file is absent or
+    unreadable. ``notes`` says what reading found and did: a half-written last row dropped,
+    rows written twice by a resumed run replaced, no ``metrics.csv``, an unreadable
+    ``references.json`` ignored.
     """
 
     path: Path
@@ -99,7 +101,8 @@ class Run:
     metrics: dict[str, np.ndarray]
     notes: tuple[str, ...] = ()
     references: References | None = None
-    """The run folder's ``references.json`` (None when absent or unreadable, see ``notes``)."""
+    """The run folder's ``references.json`` (None when absent or unreadable; an unreadable one
+    is named in :attr:`notes`)."""
     population: int = 1
     """Members of the process that trained it (``population`` in ``config.yaml``); they share
     its ``wall_time_s``."""
@@ -482,8 +485,9 @@ def sweep_grid(cfg: dict) -> list[tuple[str, int, str, int]]:
     choices (``env=...``, ``algo=...``) are taken to name configs whose ``name`` is the same.
     Returns [] if the config lacks a key or holds an override that does not parse.
     """
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
+
+    from pdrl.sweep_check import sweep_choices
 
     try:
         hydra_cfg = cfg["hydra"]
@@ -496,12 +500,9 @@ def sweep_grid(cfg: dict) -> list[tuple[str, int, str, int]]:
     values: dict[str, list[str]] = {k: [str(v)] for k, v in fixed.items()}
     values["population"] = [str(cfg.get("population", 1))]  # members seed .. seed + P - 1
     try:
-        for override in OverridesParser.create().parse_overrides(lines):
-            key = override.get_key_element().lstrip("+~")
-            if key in values and override.is_sweep_override():
-                values[key] = list(override.sweep_string_iterator())
-            elif key in values:
-                values[key] = [str(override.value())]
+        for key, choices in sweep_choices(lines).items():
+            if key.lstrip("+~") in values:
+                values[key.lstrip("+~")] = choices
         grid = {
             (e, int(k), a, int(s) + member)
             for e, k, a, s, p in itertools.product(

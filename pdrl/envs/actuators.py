@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
+from pdrl.validation import check_choice, check_int, check_number, check_shape
+
 #: Named layouts ``k -> (rows, cols)`` for every action dimension in the paper.
 #: PDE Model (Fig. 1): ``d x d`` with the action grid equal to the ``d x d`` state grid.
 #: Heat Invader (Fig. 2): 5x5, 5x10, 10x10, 10x20 air conditioners on the 50 x 50 floor.
@@ -41,19 +43,10 @@ PAPER_LAYOUTS: dict[int, tuple[int, int]] = {
 ADAPTERS = ("partition", "gaussian")
 
 
-def _check_grid_shape(grid_shape: tuple[int, int]) -> tuple[int, int]:
-    if (
-        len(grid_shape) != 2
-        or not all(isinstance(n, int) and not isinstance(n, bool) for n in grid_shape)
-        or min(grid_shape) < 1
-    ):
-        raise ValueError(f"grid_shape must be two positive ints (H, W), got {grid_shape!r}")
-    return int(grid_shape[0]), int(grid_shape[1])
-
-
-def cell_centres(grid_shape: tuple[int, int]) -> Tensor:
-    """Normalised cell centres of an ``H x W`` grid, ``(H, W, 2)`` float64, ``[..., 0] = x``."""
-    h, w = _check_grid_shape(grid_shape)
+def pixel_centres(grid_shape: tuple[int, int]) -> Tensor:
+    """Cell centres of an ``H x W`` grid in normalised coordinates (the unit square whatever the
+    grid's physical size), ``(H, W, 2)`` float64, ``[..., 0] = x``."""
+    h, w = check_shape("grid_shape", grid_shape, 2)
     y = (torch.arange(h, dtype=torch.float64) + 0.5) / h
     x = (torch.arange(w, dtype=torch.float64) + 0.5) / w
     yy, xx = torch.meshgrid(y, x, indexing="ij")
@@ -119,12 +112,6 @@ class Layout:
         return torch.bincount(self.labels.flatten(), minlength=self.k)
 
 
-def _check_positive_int(name: str, value: object) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
-    return value
-
-
 def grid_layout(rows: int, cols: int, grid_shape: tuple[int, int]) -> Layout:
     """``rows x cols`` rectangular actuators tiling the unit square.
 
@@ -136,9 +123,9 @@ def grid_layout(rows: int, cols: int, grid_shape: tuple[int, int]) -> Layout:
     Raises:
         ValueError: if ``rows > H`` or ``cols > W`` (some rectangles would hold no cell centre).
     """
-    h, w = _check_grid_shape(grid_shape)
-    rows = _check_positive_int("rows", rows)
-    cols = _check_positive_int("cols", cols)
+    h, w = check_shape("grid_shape", grid_shape, 2)
+    rows = check_int("rows", rows, low=1)
+    cols = check_int("cols", cols, low=1)
     if rows > h or cols > w:
         raise ValueError(
             f"a {rows}x{cols} actuator grid does not fit a {h}x{w} solver grid: it needs at most "
@@ -156,7 +143,7 @@ def grid_layout(rows: int, cols: int, grid_shape: tuple[int, int]) -> Layout:
 
 def most_square_factorisation(k: int) -> tuple[int, int]:
     """``(rows, cols)``: ``rows * cols == k``, ``rows <= cols``, ``rows`` as large as possible."""
-    k = _check_positive_int("k", k)
+    k = check_int("k", k, low=1)
     rows = max(r for r in range(1, math.isqrt(k) + 1) if k % r == 0)
     return rows, k // rows
 
@@ -172,8 +159,8 @@ def layout_for(k: int, grid_shape: tuple[int, int]) -> Layout:
         ValueError: if the factorisation does not fit the grid (e.g. a prime ``k`` larger than
             ``W``), naming the factorisation and what would fit.
     """
-    k = _check_positive_int("action_dim", k)
-    h, w = _check_grid_shape(grid_shape)
+    k = check_int("action_dim", k, low=1)
+    h, w = check_shape("grid_shape", grid_shape, 2)
     rows, cols = PAPER_LAYOUTS.get(k) or most_square_factorisation(k)
     if h > w:
         rows, cols = cols, rows
@@ -198,7 +185,7 @@ def voronoi_layout(centres: Tensor, grid_shape: tuple[int, int]) -> Layout:
     centres = torch.as_tensor(centres, dtype=torch.float64)
     if centres.ndim != 2 or centres.shape[-1] != 2 or centres.shape[0] < 1:
         raise ValueError(f"centres must have shape (k, 2) with k >= 1, got {tuple(centres.shape)}")
-    z = cell_centres(grid_shape).reshape(-1, 2)
+    z = pixel_centres(grid_shape).reshape(-1, 2)
     labels = torch.cdist(z, centres).argmin(dim=-1).reshape(grid_shape)
     return Layout(centres=centres, labels=labels, name="voronoi")
 
@@ -247,12 +234,10 @@ class GaussianAdapter(nn.Module):
         device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
-        if not isinstance(sigma, int | float) or not math.isfinite(sigma) or sigma <= 0:
-            raise ValueError(f"sigma must be a positive finite float, got {sigma!r}")
+        self.sigma = check_number("sigma", sigma, gt=0)
         self.k = layout.k
         self.grid_shape = layout.grid_shape
-        self.sigma = float(sigma)
-        z = cell_centres(layout.grid_shape).reshape(-1, 2)
+        z = pixel_centres(layout.grid_shape).reshape(-1, 2)
         logits = -torch.cdist(layout.centres.double(), z).square() / (2 * self.sigma**2)
         weight = torch.softmax(logits, dim=0) if normalize else logits.exp()
         self.register_buffer("weight", weight.float().to(device))
@@ -279,9 +264,7 @@ def make_adapter(
     ``sigma`` (Gaussian only, normalised length) defaults to half the mean actuator spacing,
     ``0.5 / sqrt(k)``.
     """
-    if kind == "partition":
+    if check_choice("adapter", kind, ADAPTERS) == "partition":
         return PartitionAdapter(layout, device=device)
-    if kind == "gaussian":
-        sigma = 0.5 / math.sqrt(layout.k) if sigma is None else sigma
-        return GaussianAdapter(layout, sigma, device=device)
-    raise ValueError(f"adapter must be one of {ADAPTERS}, got {kind!r}")
+    sigma = 0.5 / math.sqrt(layout.k) if sigma is None else sigma
+    return GaussianAdapter(layout, sigma, device=device)

@@ -1,10 +1,15 @@
-"""Shared machinery of the pdrl environments: specs, actuators, solver, horizon, resets, seeding.
+"""Shared machinery of the pdrl environments: constants, specs, actuators, solver, horizon,
+resets, seeding.
 
 :class:`FieldControlEnv` is a natively batched TorchRL ``EnvBase`` (``batch_size=[num_envs]``)
 whose state is a temperature field ``T`` of shape ``(num_envs, H, W)``, advanced by a
-:class:`~pdrl.pde.ConvectionDiffusionSolver` (``env.solver``). A subclass supplies the physics
-through three hooks:
+:class:`~pdrl.pde.ConvectionDiffusionSolver` (``env.solver``). Its constants are one frozen
+parameters object, ``env.params`` (a subclass of :class:`EnvParams`, the env's ``Params``; each
+field is documented beside it and range-checked when the object is built). A subclass supplies
+the physics through these hooks:
 
+- ``_flow(grid) -> FaceVelocity | None``: the solver's airflow (default none);
+- ``_init_state()``: register the per-env episode state (buffers) and set ``EPISODE_DRAWS``;
 - ``_begin_episodes(idx, uniforms) -> T0``: start new episodes for envs ``idx`` from their
   episode's uniform draws, returning their initial fields ``(n, H, W)``;
 - ``_advance(u, source, smoothing=None) -> (T_next, reward)``: integrate one env step for the
@@ -29,12 +34,16 @@ optimal control by backpropagation through time (:mod:`pdrl.bptt`).
 
 Speed. ``_step`` is on the hot path of every collector, so it does no per-step spec work: the
 outputs are built directly in their spec shapes and dtypes, packed with TensorDict's unchecked
-constructor, and the action is checked with one reduction (see ``_checked_action``).
+constructor (:func:`pdrl.compat.new_tensordict`), and the action is checked with one reduction
+(see ``_checked_action``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -42,13 +51,13 @@ from torch import Tensor
 from torchrl.data import Bounded, Categorical, Composite, TensorSpec, Unbounded
 from torchrl.envs import EnvBase
 
+from pdrl.compat import new_tensordict
 from pdrl.envs.actuators import ADAPTERS, Layout, layout_for, make_adapter
 from pdrl.pde import ConvectionDiffusionSolver, FaceVelocity, Grid
 from pdrl.pde.solver import METHODS as SOLVER_METHODS
+from pdrl.validation import InvalidValue, check_choice, check_int, check_number
 
 _MASK64 = (1 << 64) - 1
-# tensordict's unchecked constructor (private; the checked public one if a release drops it)
-_new_tensordict = getattr(TensorDict, "_new_unsafe", TensorDict)
 
 
 def _splitmix64(x: int) -> int:
@@ -59,111 +68,89 @@ def _splitmix64(x: int) -> int:
     return x ^ (x >> 31)
 
 
-def episode_seed(seed: int, env_index: int, episode: int) -> int:
+def env_episode_seed(seed: int, env_index: int, episode: int) -> int:
     """Seed (63-bit) of env ``env_index``'s ``episode``-th episode under the env seed ``seed``."""
     x = _splitmix64(seed & _MASK64)
     x = _splitmix64(x ^ (env_index & _MASK64))
     return _splitmix64(x ^ (episode & _MASK64)) >> 1
 
 
-def check_number(name: str, value: object, *, low: float | None = None, positive: bool = False):
-    """Validate a scalar constant; raises ValueError naming it, its value and what is allowed."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if value != value or value in (float("inf"), float("-inf")):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    if low is not None and value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value!r}")
-    return value
-
-
 def check_device(device: object) -> str:
     """``cpu`` | ``cuda`` | ``cuda:N`` | ``mps``, available on this machine (a ``str`` or a
-    ``torch.device``); else ValueError naming the value and what is allowed."""
-    allowed = "cpu, cuda, cuda:N (N < number of GPUs) or mps"
+    ``torch.device``), as a ``str``; else :class:`~pdrl.validation.InvalidValue` naming the
+    value and what is allowed."""
+    allowed = "allowed values are cpu, cuda, cuda:N (N < number of GPUs) or mps"
     if isinstance(device, torch.device):
         device = str(device)
     if not isinstance(device, str):
-        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}")
+        raise InvalidValue("device", device, allowed)
     try:
         dev = torch.device(device)
     except (RuntimeError, ValueError):
-        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}") from None
+        raise InvalidValue("device", device, allowed) from None
     if dev.type == "cuda":
         if not torch.cuda.is_available():
-            raise ValueError(
-                f"device={device!r} is invalid: no CUDA GPU is available on this machine "
-                "(torch.cuda.is_available() is False); use device=cpu"
+            raise InvalidValue(
+                "device",
+                device,
+                "no CUDA GPU is available on this machine (torch.cuda.is_available() is "
+                "False); use device=cpu",
             )
         if dev.index is not None and dev.index >= torch.cuda.device_count():
-            raise ValueError(
-                f"device={device!r} is invalid: only {torch.cuda.device_count()} GPU(s) present"
-            )
+            raise InvalidValue("device", device, f"only {torch.cuda.device_count()} GPU(s) present")
     elif dev.type == "mps":
         if not torch.backends.mps.is_available():
-            raise ValueError(f"device={device!r} is invalid: MPS is not available; use cpu")
+            raise InvalidValue("device", device, "MPS is not available; use cpu")
     elif dev.type != "cpu":
-        raise ValueError(f"device={device!r} is invalid: allowed values are {allowed}")
+        raise InvalidValue("device", device, allowed)
     return device
 
 
-def check_int(name: str, value: object, *, low: int = 1) -> int:
-    """Validate an integer constant (``>= low``)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-    return value
+@dataclass(frozen=True, kw_only=True)
+class EnvParams:
+    """The constants every env has: its grid, solver, episode length and actuator adapter.
 
-
-def check_margin(name: str, value: object) -> float:
-    """Validate a margin of the unit square, in ``[0, 0.5)``."""
-    value = check_number(name, value, low=0.0)
-    if value >= 0.5:
-        raise ValueError(f"{name} must be in [0, 0.5), got {value}")
-    return value
-
-
-def check_order(low_name: str, low: float, high_name: str, high: float) -> None:
-    """Raise ValueError unless ``high >= low`` (two already validated constants)."""
-    if high < low:
-        raise ValueError(f"{high_name}={high} must be >= {low_name}={low}")
-
-
-def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
-    """Validate a string option; raises ValueError naming it, its value and the allowed ones."""
-    if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-    return value
-
-
-def build_solver(
-    grid: Grid,
-    *,
-    diffusivity: float,
-    dt: float,
-    bc: str,
-    solver_method: str,
-    velocity: FaceVelocity | None = None,
-    device: torch.device | str | None = None,
-) -> ConvectionDiffusionSolver:
-    """The env's integrator over one env step ``dt``.
-
-    The solver sub-steps ``dt`` to stay inside its stability (CFL) limit and refuses a ``dt``
-    that would need more sub-steps than it allows (``max_substeps``); its ``ValueError`` is
-    re-raised here naming the env constants that caused it (``dt``, ``solver_method``,
-    ``diffusivity``). ``solver_method`` must be one of :data:`SOLVER_METHODS`.
+    An env's own subclass adds its physics and sets the defaults (``conf/env/<name>.yaml``
+    restates them); P = the paper's value, O = ours. Every field is checked when the object is
+    built; a bad one raises :class:`~pdrl.validation.InvalidValue` naming it, its value and
+    what is allowed. Checked numbers are stored as ``float``.
     """
-    solver_method = check_choice("solver_method", solver_method, SOLVER_METHODS)
-    try:
-        return ConvectionDiffusionSolver(
-            grid, diffusivity, dt, bc, velocity=velocity, method=solver_method, device=device
-        )
-    except ValueError as err:
-        raise ValueError(
-            f"env step dt={dt!r} does not fit the solver (solver_method={solver_method!r}, "
-            f"{grid.ny}x{grid.nx} grid, diffusivity={diffusivity!r}): {err}"
-        ) from err
+
+    grid_size: int
+    """Cells per side of the square ``d x d`` state grid, >= 1."""
+    diffusivity: float
+    """``kappa`` of ``dT/dt = kappa lap(T) + ...`` (length^2 / time), > 0."""
+    dt: float
+    """Env step (time units), > 0; the solver sub-steps it as its CFL limit needs."""
+    horizon: int = 50
+    """O: steps per episode, >= 1; the episode is then truncated (never terminated)."""
+    adapter: str = "partition"
+    """P: the actuator adapter ``I(C, u)``, ``"partition"`` (eq. 4) or ``"gaussian"`` (eq. 3)."""
+    adapter_sigma: float | None = None
+    """O: the Gaussian adapter's width (normalised length), > 0; ``None``: ``0.5 / sqrt(k)``."""
+    solver_method: str = "exponential"
+    """O: ``"exponential"`` (exact in time for diffusion) or ``"euler"`` (explicit reference)."""
+
+    def __post_init__(self) -> None:
+        self._check_grid_size()
+        self._check("diffusivity", check_number, gt=0)
+        self._check("dt", check_number, gt=0)
+        self._check("horizon", check_int, low=1)
+        self._check("adapter", check_choice, allowed=ADAPTERS)
+        if self.adapter_sigma is not None:
+            self._check("adapter_sigma", check_number, gt=0)
+        self._check("solver_method", check_choice, allowed=SOLVER_METHODS)
+
+    def _check(self, name: str, check: Callable[..., Any], **bounds: Any) -> None:
+        """Store ``check(name, value, **bounds)`` (the checked, converted value) as ``name``."""
+        object.__setattr__(self, name, check(name, getattr(self, name), **bounds))
+
+    def _check_grid_size(self) -> None:
+        self._check("grid_size", check_int, low=1)
+
+    def grid_side(self, action_dim: int) -> int:
+        """Cells per side of the state grid for ``action_dim`` actuators: ``grid_size``."""
+        return self.grid_size
 
 
 class FieldControlEnv(EnvBase):
@@ -173,60 +160,61 @@ class FieldControlEnv(EnvBase):
     ``"action_descriptors"`` ``(B, k, 2)`` normalised actuator centres, ``"action"`` ``(B, k)``
     bounded by ``[ACTION_LOW, ACTION_HIGH]``, ``"reward"`` ``(B, 1)``, ``"done"`` /
     ``"terminated"`` / ``"truncated"`` ``(B, 1)`` bool. ``terminated`` is always False; an
-    episode is truncated after ``horizon`` steps.
+    episode is truncated after ``params.horizon`` steps.
 
     Actions outside the bounds are clipped to them (the reward's action cost uses the clipped
     action); an action of the wrong shape or with non-finite entries raises ``ValueError``.
+
+    Args:
+        action_dim: number of actuators ``k`` (layout from
+            :func:`~pdrl.envs.actuators.layout_for`; ignored when ``layout`` is given).
+        num_envs: batch size ``B``, >= 1.
+        device: torch device of the state and outputs (see :func:`check_device`).
+        seed: RNG seed of the episodes (``None``: drawn from torch's global RNG).
+        params: the env's constants, an instance of its ``Params`` (default: ``Params()``).
+        layout: explicit actuator layout on the state grid (default: ``layout_for(k)``).
+        first_env_index: index of this batch's first env in the seeding scheme (see module
+            docstring), >= 0.
+
+    Raises:
+        ValueError: on a bad argument, or a ``params.dt`` that would need more solver
+            sub-steps than the solver allows (its CFL limit), naming ``dt`` and
+            ``solver_method``.
     """
 
-    ACTION_LOW: float
-    ACTION_HIGH: float
-    EPISODE_DRAWS: int  # uniforms drawn per episode reset
+    Params: ClassVar[type[EnvParams]]  # the type of ``params``
+    BC: ClassVar[str]  # the solver's wall condition, "dirichlet" or "neumann"
+    ACTION_LOW: ClassVar[float]
+    ACTION_HIGH: ClassVar[float]
+    EPISODE_DRAWS: int  # uniforms drawn per episode reset (set by ``_init_state``)
 
     def __init__(
         self,
-        *,
-        grid: Grid,
-        diffusivity: float,
-        dt: float,
-        bc: str,
-        velocity: FaceVelocity | None,
-        solver_method: str,
         action_dim: int,
-        num_envs: int,
-        device: torch.device | str,
-        seed: int | None,
-        horizon: int,
-        adapter: str,
-        adapter_sigma: float | None,
-        layout: Layout | None,
-        first_env_index: int,
+        num_envs: int = 1,
+        device: torch.device | str = "cpu",
+        seed: int | None = None,
+        *,
+        params: EnvParams | None = None,
+        layout: Layout | None = None,
+        first_env_index: int = 0,
     ) -> None:
+        params = self.Params() if params is None else params
+        if not isinstance(params, self.Params):
+            raise TypeError(f"params must be a {self.Params.__name__}, got {type(params).__name__}")
+        self.params = params
         device = check_device(device)
-        num_envs = check_int("num_envs", num_envs)
-        horizon = check_int("horizon", horizon)
+        num_envs = check_int("num_envs", num_envs, low=1)
         first_env_index = check_int("first_env_index", first_env_index, low=0)
-        check_choice("adapter", adapter, ADAPTERS)
-        if adapter_sigma is not None:
-            check_number("adapter_sigma", adapter_sigma, positive=True)
+        side = params.grid_side(action_dim)
+        grid = Grid(side, side)
         if layout is None:
-            layout = layout_for(check_int("action_dim", action_dim), grid.shape)
-        solver = build_solver(
-            grid,
-            diffusivity=diffusivity,
-            dt=dt,
-            bc=bc,
-            solver_method=solver_method,
-            velocity=velocity,
-            device=device,
-        )
+            layout = layout_for(action_dim, grid.shape)
+        solver = self._build_solver(grid, device)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.solver = solver
-        self._horizon = horizon
         self._first_env_index = first_env_index
         self.grid_shape = grid.shape
-        self._adapter_kind = adapter
-        self._adapter_sigma = adapter_sigma
         self.register_buffer("_field", torch.zeros(num_envs, *grid.shape, device=self.device))
         centres = grid.cell_centres(self.device, torch.float32)  # cell-centre x (W,) and y (H,)
         self.register_buffer("_x", centres[0, :, 0].contiguous())
@@ -238,6 +226,33 @@ class FieldControlEnv(EnvBase):
         self.register_buffer("_descriptors", None)
         self.set_layout(layout)
         self._set_seed(seed)
+        self._init_state()
+
+    def _build_solver(self, grid: Grid, device: str) -> ConvectionDiffusionSolver:
+        """The env's integrator over one env step ``params.dt``.
+
+        The solver sub-steps ``dt`` to stay inside its stability (CFL) limit and refuses a
+        ``dt`` that would need more sub-steps than it allows (``max_substeps``); its
+        ``ValueError`` is re-raised here naming the env constants that caused it (``dt``,
+        ``solver_method``, ``diffusivity``).
+        """
+        p = self.params
+        try:
+            return ConvectionDiffusionSolver(
+                grid,
+                p.diffusivity,
+                p.dt,
+                self.BC,
+                velocity=self._flow(grid),
+                method=p.solver_method,
+                device=device,
+            )
+        except ValueError as err:
+            raise ValueError(
+                f"env step dt={p.dt!r} does not fit the solver (solver_method="
+                f"{p.solver_method!r}, {grid.ny}x{grid.nx} grid, diffusivity={p.diffusivity!r}): "
+                f"{err}"
+            ) from err
 
     # ----------------------------------------------------------------- public properties
     @property
@@ -247,7 +262,7 @@ class FieldControlEnv(EnvBase):
     @property
     def horizon(self) -> int:
         """Steps per episode (the episode is truncated after this many steps)."""
-        return self._horizon
+        return self.params.horizon
 
     @property
     def action_dim(self) -> int:
@@ -276,9 +291,8 @@ class FieldControlEnv(EnvBase):
                 f"layout is for a {layout.grid_shape} grid but this env's grid is {self.grid_shape}"
             )
         self.layout = layout
-        self.adapter = make_adapter(
-            self._adapter_kind, layout, self._adapter_sigma, device=self.device
-        )
+        p = self.params
+        self.adapter = make_adapter(p.adapter, layout, p.adapter_sigma, device=self.device)
         self._descriptors = layout.centres.to(self.device, copy=True)
         locked = self.is_spec_locked
         self.set_spec_lock_(False)
@@ -317,9 +331,7 @@ class FieldControlEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         if seed is None:
             seed = int(torch.randint(0, 2**62, (), dtype=torch.int64).item())
-        if isinstance(seed, bool) or not isinstance(seed, int):
-            raise ValueError(f"seed must be an int or None, got {seed!r}")
-        self._seed = seed
+        self._seed = check_int("seed", seed)
         self._group_seeds = [seed]
         self._episodes = [0] * self.num_envs
 
@@ -333,9 +345,8 @@ class FieldControlEnv(EnvBase):
                 f"seeds must be a non-empty list whose length divides num_envs={self.num_envs}, "
                 f"got {len(seeds)} seeds"
             )
-        for s in seeds:
-            if isinstance(s, bool) or not isinstance(s, int):
-                raise ValueError(f"every seed must be an int, got {s!r}")
+        for i, s in enumerate(seeds):
+            check_int(f"seeds[{i}]", s)
         self._seed = seeds[0]
         self._group_seeds = seeds
         self._episodes = [0] * self.num_envs
@@ -343,10 +354,7 @@ class FieldControlEnv(EnvBase):
     def set_episode_period(self, period: int) -> None:
         """From the next reset on, env ``i`` draws the episodes of env ``i % period`` (default
         ``num_envs``: every env its own). Each env keeps its own episode counter."""
-        period = check_int("period", period)
-        if period > self.num_envs:
-            raise ValueError(f"period must be in [1, num_envs={self.num_envs}], got {period}")
-        self._episode_period = period
+        self._episode_period = check_int("period", period, low=1, high=self.num_envs)
 
     def _draw_episodes(self, idx: list[int]) -> Tensor:
         """``(len(idx), EPISODE_DRAWS)`` float32 uniforms in [0, 1) on ``self.device``; one fresh
@@ -357,7 +365,7 @@ class FieldControlEnv(EnvBase):
         rows = []
         for i in idx:
             seed, index = seeds[i // group], i % group
-            generator.manual_seed(episode_seed(seed, offset + index % period, episodes[i]))
+            generator.manual_seed(env_episode_seed(seed, offset + index % period, episodes[i]))
             episodes[i] += 1
             rows.append(torch.rand(self.EPISODE_DRAWS, generator=generator, dtype=torch.float64))
         return torch.stack(rows).to(self.device, torch.float32)
@@ -366,7 +374,7 @@ class FieldControlEnv(EnvBase):
     def _output(self, reward: Tensor | None) -> TensorDict:
         """The step/reset TensorDict. Every value is built here in its spec's shape, dtype and
         device, so the unchecked constructor is safe (TorchRL's envs use it the same way)."""
-        truncated = self._steps.ge(self._horizon).unsqueeze(-1)
+        truncated = self._steps.ge(self.params.horizon).unsqueeze(-1)
         out = {
             "observation": self._field,
             "action_descriptors": self._descriptors.expand(self.num_envs, -1, -1),
@@ -377,7 +385,7 @@ class FieldControlEnv(EnvBase):
         }
         if reward is not None:
             out["reward"] = reward
-        return _new_tensordict(out, batch_size=self.batch_size, device=self.device)
+        return new_tensordict(out, batch_size=self.batch_size, device=self.device)
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDict:
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -443,13 +451,22 @@ class FieldControlEnv(EnvBase):
         if not isinstance(u, Tensor) or u.shape != expected or u.dtype != torch.float32:
             got = (tuple(u.shape), u.dtype) if isinstance(u, Tensor) else type(u)
             raise ValueError(f"u must be a float32 tensor of shape {expected}, got {got}")
-        check_number("smoothing", smoothing, positive=True)
-        field, reward = self._advance(u, self.adapter(u), smoothing=float(smoothing))
+        smoothing = check_number("smoothing", smoothing, gt=0)
+        field, reward = self._advance(u, self.adapter(u), smoothing=smoothing)
         self._field = field
         self._steps.add_(1)
         return field, reward
 
     # ----------------------------------------------------------------- physics hooks
+    def _flow(self, grid: Grid) -> FaceVelocity | None:
+        """The airflow the solver advects with (full strength, unbatched); ``None``: none."""
+        return None
+
+    def _init_state(self) -> None:
+        """Register the per-env episode state (buffers of batch size ``B``) and set
+        ``EPISODE_DRAWS``; called at the end of ``__init__``."""
+        raise NotImplementedError
+
     def _begin_episodes(self, idx: Tensor, uniforms: Tensor) -> Tensor:
         raise NotImplementedError
 

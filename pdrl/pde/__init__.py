@@ -1,4 +1,5 @@
-"""Batched finite-volume PDE numerics on ``(..., H, W)`` fields (imports only torch).
+"""Batched finite-volume PDE numerics on ``(..., H, W)`` fields (imports only torch and the
+standard-library checks of :mod:`pdrl.validation`).
 
 Public API: :class:`Grid`, :func:`laplacian`, :func:`upwind_advection_rhs`,
 :class:`FaceVelocity`, :func:`circulation_velocity`, :class:`ConvectionDiffusionSolver`,

@@ -1,10 +1,12 @@
 """The cell-centred finite-volume grid on the rectangle ``[0, lx] x [0, ly]``."""
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import torch
 
-from pdrl.pde.validation import require_positive
+from pdrl.validation import check_int, check_number
 
 
 @dataclass(frozen=True)
@@ -28,12 +30,10 @@ class Grid:
     ly: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("nx", "ny"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"Grid: {name} must be an int >= 1, got {value!r}")
-        require_positive("Grid: lx", self.lx)
-        require_positive("Grid: ly", self.ly)
+        check_int("nx", self.nx, low=1)
+        check_int("ny", self.ny, low=1)
+        check_number("lx", self.lx, gt=0)
+        check_number("ly", self.ly, gt=0)
 
     @property
     def dx(self) -> float:

@@ -1,5 +1,7 @@
 """Batched integrator of ``dT/dt = kappa lap(T) - div(s v T) + S`` over one env step ``dt``."""
 
+from __future__ import annotations
+
 import math
 
 import torch
@@ -15,8 +17,9 @@ from pdrl.pde.stencil import (
     laplacian_stencil,
     stencil_support,
 )
-from pdrl.pde.validation import check_finite, require_choice, require_positive
+from pdrl.pde.validation import check_finite
 from pdrl.pde.velocity import FaceVelocity, advection_stencil
+from pdrl.validation import check_choice, check_int, check_number
 
 METHODS = ("exponential", "euler")
 DTYPES = (torch.float32, torch.float64)
@@ -100,18 +103,13 @@ class ConvectionDiffusionSolver(nn.Module):
         if not isinstance(grid, Grid):
             raise TypeError(f"grid must be a pdrl.pde.Grid, got {type(grid).__name__}")
         self.grid = grid
-        self.diffusivity = require_positive("diffusivity", diffusivity)
-        self.dt = require_positive("dt", dt)
-        self.bc = require_choice("bc", bc, BOUNDARY_CONDITIONS)
-        self.method = require_choice("method", method, METHODS)
-        if dtype not in DTYPES:
-            raise ValueError(f"dtype must be one of {DTYPES}, got {dtype!r}")
-        self.cfl_safety = require_positive("cfl_safety", cfl_safety)
-        if self.cfl_safety > 1:
-            raise ValueError(f"cfl_safety must be in (0, 1], got {cfl_safety!r}")
-        if isinstance(max_substeps, bool) or not isinstance(max_substeps, int) or max_substeps < 1:
-            raise ValueError(f"max_substeps must be an int >= 1, got {max_substeps!r}")
-        self.max_substeps = max_substeps
+        self.diffusivity = check_number("diffusivity", diffusivity, gt=0)
+        self.dt = check_number("dt", dt, gt=0)
+        self.bc = check_choice("bc", bc, BOUNDARY_CONDITIONS)
+        self.method = check_choice("method", method, METHODS)
+        dtype = check_choice("dtype", dtype, DTYPES)
+        self.cfl_safety = check_number("cfl_safety", cfl_safety, gt=0, le=1)
+        self.max_substeps = check_int("max_substeps", max_substeps, low=1)
         self.check_output = bool(check_output)
         self._workspace: dict[str, torch.Tensor] = {}
         self._sweep_cache: tuple | None = None

@@ -13,12 +13,14 @@ eigenfunctions sampled at the cell centres, so the only discretisation error of 
 eigenvectors are outer products and its eigenvalues are ``lambda_y[p] + lambda_x[q]``.
 """
 
+from __future__ import annotations
+
 import math
 
 import torch
 
 from pdrl.pde.stencil import BOUNDARY_CONDITIONS
-from pdrl.pde.validation import require_choice
+from pdrl.validation import check_choice
 
 
 def laplacian_eigenbasis_1d(n: int, d: float, bc: str) -> tuple[torch.Tensor, torch.Tensor]:
@@ -26,7 +28,7 @@ def laplacian_eigenbasis_1d(n: int, d: float, bc: str) -> tuple[torch.Tensor, to
 
     ``V @ diag(lam) @ V.T`` is the 1-D discrete Laplacian with the ghost cells of ``bc``.
     """
-    require_choice("bc", bc, BOUNDARY_CONDITIONS)
+    check_choice("bc", bc, BOUNDARY_CONDITIONS)
     centres = torch.arange(n, dtype=torch.float64) + 0.5
     k = torch.arange(n, dtype=torch.float64) + (1.0 if bc == "dirichlet" else 0.0)
     phase = math.pi * centres[:, None] * k[None, :] / n

@@ -7,10 +7,12 @@ are folded into ``c_C``), so stencils add and scale linearly: ``a * S1 + b * S2`
 ``a L1 + b L2``.  West/east are along ``x`` (axis -1), south/north along ``y`` (axis -2).
 """
 
+from __future__ import annotations
+
 import torch
 
 from pdrl.pde.grid import Grid
-from pdrl.pde.validation import require_choice
+from pdrl.validation import check_choice
 
 BOUNDARY_CONDITIONS = ("dirichlet", "neumann")
 CENTRE, WEST, EAST, SOUTH, NORTH = range(5)
@@ -95,7 +97,7 @@ def laplacian_stencil(
     1-D matrices are diagonalised exactly by the DCT-II (Neumann) and DST-II (Dirichlet) bases,
     see :func:`pdrl.pde.spectral.laplacian_eigenbasis_1d`.
     """
-    require_choice("bc", bc, BOUNDARY_CONDITIONS)
+    check_choice("bc", bc, BOUNDARY_CONDITIONS)
     ny, nx = grid.shape
     ghost = 1.0 if bc == "neumann" else -1.0
     c = torch.zeros(5, ny, nx, dtype=torch.float64)

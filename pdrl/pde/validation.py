@@ -1,24 +1,8 @@
-"""Argument checks shared by the numerics: every error names the argument, value and range."""
+"""Finiteness check of fields (scalar arguments are checked by :mod:`pdrl.validation`)."""
 
-import math
+from __future__ import annotations
 
 import torch
-
-
-def require_positive(name: str, value: object) -> float:
-    """Return ``value`` as a float if it is a finite real number > 0, else raise ``ValueError``."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    if value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def require_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
-    """Return ``value`` if it is one of ``allowed``, else raise ``ValueError``."""
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-    return value  # type: ignore[return-value]
 
 
 def check_finite(tensor: torch.Tensor, name: str) -> torch.Tensor:

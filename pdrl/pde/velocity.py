@@ -1,5 +1,7 @@
 """Face-centred (MAC) velocity fields and their conservative upwind advection stencil."""
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
 
@@ -7,7 +9,7 @@ import torch
 
 from pdrl.pde.grid import Grid
 from pdrl.pde.stencil import CENTRE, EAST, NORTH, SOUTH, WEST
-from pdrl.pde.validation import require_positive
+from pdrl.validation import check_number
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class FaceVelocity:
 
     def to(
         self, device: torch.device | str | None = None, dtype: torch.dtype | None = None
-    ) -> "FaceVelocity":
+    ) -> FaceVelocity:
         """A copy on ``device`` with ``dtype`` (unchanged where ``None``)."""
         return FaceVelocity(self.u.to(device=device, dtype=dtype), self.v.to(device, dtype))
 
@@ -103,7 +105,7 @@ def circulation_velocity(
         peak_speed: largest face speed (length / time), > 0.
         device, dtype: of the returned tensors (default CPU, float32).
     """
-    peak_speed = require_positive("peak_speed", peak_speed)
+    peak_speed = check_number("peak_speed", peak_speed, gt=0)
     ny, nx = grid.shape
     xc = torch.sin(math.pi * torch.arange(nx + 1, dtype=torch.float64) / nx)
     yc = torch.sin(math.pi * torch.arange(ny + 1, dtype=torch.float64) / ny)

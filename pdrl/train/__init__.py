@@ -1,5 +1,11 @@
 """The training pipeline: a seed population (one member = one run) of DDPG agents, resumable."""
 
-from pdrl.train.trainer import EXIT_FAILED, EXIT_INTERRUPTED, Trainer, TrainResult, episode_seed
+from pdrl.train.trainer import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    Trainer,
+    TrainResult,
+    training_episode_seed,
+)
 
-__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "TrainResult", "Trainer", "episode_seed"]
+__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "TrainResult", "Trainer", "training_episode_seed"]

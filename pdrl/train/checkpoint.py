@@ -1,7 +1,7 @@
 """Atomic checkpoints with one previous generation kept, and the replay journal.
 
-``save_checkpoint`` writes ``checkpoint.pt.tmp`` (fsynced), moves the current
-``checkpoint.pt`` to ``checkpoint.prev.pt`` and renames the temp file into place, so at every
+``save_checkpoint`` writes ``checkpoint.pt.new`` (atomically, fsynced), moves the current
+``checkpoint.pt`` to ``checkpoint.prev.pt`` and renames the new file into place, so at every
 instant at least one complete checkpoint exists. ``load_checkpoints`` returns the generations
 that load and carry every required key, newest first; a corrupt or partial file is reported
 and skipped.
@@ -24,29 +24,18 @@ from tensordict import TensorDict, TensorDictBase
 
 from pdrl.train.rundir import RunFolder, Unresumable, atomic_torch_save
 
-FORMAT = 2  # 2: one population member per folder (networks, targets, Adam slices, its RNG)
-REQUIRED_KEYS = (
-    "format",
-    "episode",
-    "env_steps",
-    "updates",
-    "wall_time_s",
-    "actor",
-    "critic",
-    "target_actor",
-    "target_critic",
-    "actor_optim",
-    "critic_optim",
-    "noise",
-    "generator",
-    "replay_chunks",
-    "config",  # the member's resume-relevant config, flattened (compared on resume)
-)
+FORMAT = 3  # 3: sections of state dicts (the learner's keys are its algorithm's)
+SECTIONS = ("format", "progress", "population", "learner", "config")
+"""A member checkpoint's top-level keys: ``progress`` (``episode``, ``env_steps``, ``updates``,
+``wall_time_s``; the replay is the journal's first ``episode`` chunks), ``population`` and
+``learner`` (the member's :meth:`~pdrl.train.components.Population.state_dict` and its
+algorithm's :meth:`~pdrl.train.learners.base.Learner.state_dict`) and ``config`` (its
+resume-relevant config, flattened, compared on resume)."""
 
 
 def save_checkpoint(folder: RunFolder, state: dict[str, Any]) -> None:
     """Atomically replace ``checkpoint.pt`` by ``state``, keeping the old one as ``.prev``."""
-    missing = [k for k in REQUIRED_KEYS if k not in state]
+    missing = [k for k in SECTIONS if k not in state]
     if missing:
         raise ValueError(f"checkpoint state lacks keys {missing}")
     tmp = folder.checkpoint.with_name(folder.checkpoint.name + ".new")
@@ -66,7 +55,7 @@ def _try_load(path: Path) -> dict[str, Any] | None:
             f"checkpoint {path} is corrupt ({type(err).__name__}: {err}); skipping it", stacklevel=2
         )
         return None
-    if not isinstance(state, dict) or any(k not in state for k in REQUIRED_KEYS):
+    if not isinstance(state, dict) or any(k not in state for k in SECTIONS):
         warnings.warn(f"checkpoint {path} is incomplete (missing keys); skipping it", stacklevel=2)
         return None
     if state["format"] != FORMAT:

@@ -26,12 +26,9 @@ arithmetic, and vmap's batched matmuls and grouped convolutions cost more than `
 calls (``benchmarks/bench_population.py``), so ``auto`` picks ``loop`` there. Both give the
 same numbers up to float round-off.
 
-The DDPG update is written out (:class:`PopulationUpdater`) instead of TorchRL's ``DDPGLoss``:
-that loss owns one actor-critic pair and its own functional parameter copies, so ``N`` of them
-would be ``N`` losses and ``N`` optimiser steps. The maths is DDPGLoss's with the TD(0) value
-estimator: ``y = r + gamma (1 - terminated) Q'(x', mu'(x'))``, critic loss
-``mean (Q(x, u) - y)^2``, actor loss ``-mean Q(x, mu(x))`` with the critic's parameters detached;
-the ``N`` members' losses are summed, so one backward pass gives each member its own gradient.
+The learning update belongs to the algorithm (:mod:`pdrl.train.learners`, chosen through the
+registry :mod:`pdrl.algorithms`): it owns the critics' optimiser, the targets and the losses;
+this module owns what every algorithm shares.
 
 A member whose loss, action, field or reward turns non-finite is marked failed
 (:meth:`Population.fail`) and drops out: its actions become the mid-action, its losses are no
@@ -40,9 +37,6 @@ longer computed (so its parameters get no gradient) and the other members go on 
 
 from __future__ import annotations
 
-import copy
-import time
-from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,13 +47,12 @@ from torch import nn
 from torch.func import functional_call, vmap
 from torchrl.envs import EnvBase
 
-from pdrl.agents import NoiseConfig, PopulationNoise, action_bounds, make_actor, make_critic
+from pdrl.agents import PopulationNoise, action_bounds, make_actor, make_critic
 from pdrl.agents.factory import ACTION_KEY, DESCRIPTOR_KEY, OBS_KEY
+from pdrl.algorithms import Algorithm
 from pdrl.config import RunSpec
 from pdrl.envs import make_env
-from pdrl.train.guards import Divergence, check_losses
 
-SAMPLE_CHUNK = 16  # minibatches per replay gather (see PopulationUpdater._samples)
 REPLAY_KEYS = (
     "observation",
     "action",
@@ -173,24 +166,21 @@ class Population:
 
     ``env``: ``N * envs_per_member`` rows, member ``i`` = rows ``[i E, (i + 1) E)``;
     ``eval_env``: ``N * eval_episodes`` rows (every member on the same episodes);
-    ``actors``/``critics`` and their targets: one module per member; ``weights``: their
-    :class:`StackedWeights` (``actor``, ``critic``, ``target_actor``, ``target_critic``);
-    ``batching``: ``loop`` | ``vmap`` (module docstring); ``alive[i]``: member ``i`` has not
-    failed; ``failures[i]``: why it failed.
+    ``actors``/``critics``: one module each per member (``critics[i]``: its first critic, the
+    one the diagnostics read; ``twins[i]``: its further critics, TD3's second); ``actor_weights``:
+    the actors' :class:`StackedWeights`; ``batching``: ``loop`` | ``vmap`` (module docstring);
+    ``alive[i]``: member ``i`` has not failed; ``failures[i]``: why it failed.
     """
 
     seeds: list[int]
-    algo: str
+    algorithm: Algorithm
     env: EnvBase
     eval_env: EnvBase
     actors: list[TensorDictModule]
     critics: list[TensorDictModule]
-    target_actors: list[nn.Module]
-    target_critics: list[nn.Module]
-    weights: dict[str, StackedWeights]
+    twins: list[list[TensorDictModule]]
+    actor_weights: StackedWeights
     batching: str
-    actor_optim: torch.optim.Optimizer
-    critic_optim: torch.optim.Optimizer
     noise: PopulationNoise
     generators: list[torch.Generator]
     replay: PopulationReplay
@@ -201,10 +191,6 @@ class Population:
     descriptor_dim: int
     envs_per_member: int
     frames_per_episode: int
-    batch_size: int
-    reward_scale: float
-    gamma: float
-    tau: float
     device: str
     alive: list[bool] = field(default_factory=list)
     failures: dict[int, str] = field(default_factory=dict)
@@ -213,87 +199,61 @@ class Population:
     def size(self) -> int:
         return len(self.seeds)
 
-    @property
-    def uses_descriptors(self) -> bool:
-        return self.algo == "ddpg_ad"
-
     def fail(self, i: int, message: str) -> None:
         """Mark member ``i`` failed (once; the first reason is kept)."""
         if self.alive[i]:
             self.alive[i] = False
             self.failures[i] = message
 
-    def act(self, i: int, observation: torch.Tensor, target: bool = False) -> torch.Tensor:
-        """Member ``i``'s deterministic action ``(B, k)`` for fields ``(B, H, W)``."""
-        net = self.target_actors[i] if target else self.actors[i].module
-        if self.uses_descriptors:
-            return net(observation, self.descriptors)
-        return net(observation)
+    def actor_inputs(self, observation: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """The actor's arguments for fields ``observation``: the descriptors too where the
+        algorithm's actor reads them."""
+        if self.algorithm.reads_descriptors:
+            return observation, self.descriptors
+        return (observation,)
 
-    def act_all(self, observation: torch.Tensor, target: bool = False) -> torch.Tensor:
+    def act(self, i: int, observation: torch.Tensor, net: nn.Module | None = None) -> torch.Tensor:
+        """Member ``i``'s deterministic action ``(B, k)`` for fields ``(B, H, W)`` (``net``:
+        another module of its actor's architecture, e.g. its target)."""
+        return (net or self.actors[i].module)(*self.actor_inputs(observation))
+
+    def act_all(self, observation: torch.Tensor, weights: StackedWeights | None = None):
         """Every member's deterministic action ``(N, B, k)`` for fields ``(N, B, H, W)``, in
-        one vmap call."""
-        net = self.weights["target_actor" if target else "actor"]
-        return net(observation, shared=(self.descriptors,) if self.uses_descriptors else ())
-
-    def _optimised(self, which: str, i: int) -> tuple[torch.optim.Optimizer, list]:
-        optim = self.actor_optim if which == "actor" else self.critic_optim
-        w = self.weights[which]
-        if self.batching == "vmap":
-            return optim, list(w.tensors.values())
-        return optim, list(w.modules[i].parameters())
-
-    def optim_state(self, which: str, i: int) -> list[dict[str, torch.Tensor]]:
-        """Member ``i``'s slice of the Adam state of its ``actor`` or ``critic`` (``which``):
-        one dict per parameter, in module order, copied (the same under both batchings)."""
-        optim, tensors = self._optimised(which, i)
-        stacked = self.batching == "vmap"
-        return [
-            {
-                k: (v if k == "step" or not stacked else v[i]).detach().clone()
-                for k, v in optim.state[t].items()
-            }
-            for t in tensors
-        ]
-
-    def load_optim_state(self, which: str, i: int, state: list[dict[str, torch.Tensor]]) -> None:
-        """Put an :meth:`optim_state` back as member ``i``'s slice (``step`` is shared)."""
-        optim, tensors = self._optimised(which, i)
-        if len(state) != len(tensors):
-            raise ValueError(f"optimiser state of {len(state)} parameters, expected {len(tensors)}")
-        for t, entry in zip(tensors, state, strict=True):
-            if not entry:
-                continue
-            if self.batching != "vmap":
-                optim.state[t] = {k: v.to(t.device).clone() for k, v in entry.items()}
-                continue
-            slot = optim.state[t]
-            for k, v in entry.items():
-                if k == "step":
-                    slot[k] = v.to(t.device).clone()
-                else:
-                    slot.setdefault(k, torch.zeros_like(t))[i].copy_(v)
+        one vmap call (``weights``: other stacked actors, e.g. the targets)."""
+        shared = (self.descriptors,) if self.algorithm.reads_descriptors else ()
+        return (weights or self.actor_weights)(observation, shared=shared)
 
     def mid_action(self, rows: int) -> torch.Tensor:
         return ((self.low + self.high) / 2).expand(rows, -1)
 
+    def state_dict(self, i: int) -> dict:
+        """Member ``i``'s part of the population: its actor (owned copies: the weights are
+        views of the stacked tensors), its generator, and the shared noise schedule."""
+        actor = self.actors[i].module.state_dict()
+        return {
+            "actor": {k: t.detach().clone() for k, t in actor.items()},
+            "generator": self.generators[i].get_state(),
+            "noise": self.noise.state_dict(),
+        }
 
-def _member_nets(spec: RunSpec, env: EnvBase, seed: int):
-    """Member ``seed``'s actor and critic, initialised from the global RNG seeded with ``seed``."""
-    field_shape = tuple(env.observation_spec[OBS_KEY].shape[-2:])
-    descriptor_dim = env.observation_spec[DESCRIPTOR_KEY].shape[-1]
-    torch.manual_seed(seed)
-    actor = make_actor(spec.algo.name, field_shape, env.action_spec, spec.model, descriptor_dim)
-    critic = make_critic(field_shape, env.action_spec, spec.model, action_field=env.adapter)
-    return actor.to(spec.device), critic.to(spec.device)
+    def load_state_dict(self, i: int, state: dict) -> None:
+        self.actors[i].module.load_state_dict(state["actor"])
+        self.generators[i].set_state(state["generator"])
+        self.noise.load_state_dict(state["noise"])
 
 
-def build_population(spec: RunSpec) -> Population:
-    """Build every piece for the members ``spec.seeds`` (their order is the member order)."""
-    seeds, per = spec.seeds, spec.train.num_envs
-    n = len(seeds)
-    common = dict(device=spec.device, **spec.env_constants)
-    env = make_env(spec.env_name, spec.action_dim, num_envs=n * per, seed=seeds[0], **common)
+def make_envs(spec: RunSpec) -> tuple[EnvBase, EnvBase]:
+    """The training env (``train.num_envs`` rows per member, member ``i``'s first) and the
+    evaluation env (``train.eval_episodes`` rows per member, every member on the same
+    episodes)."""
+    n, common = spec.population, dict(device=spec.device, **spec.env_constants)
+    env = make_env(
+        spec.env_name,
+        spec.action_dim,
+        num_envs=n * spec.train.num_envs,
+        seed=spec.seed,
+        **common,
+    )
     eval_env = make_env(
         spec.env_name,
         spec.action_dim,
@@ -302,76 +262,75 @@ def build_population(spec: RunSpec) -> Population:
         **common,
     )
     eval_env.set_episode_period(spec.train.eval_episodes)
-    actors, critics = zip(*(_member_nets(spec, env, s) for s in seeds), strict=True)
-    target_actors = [copy.deepcopy(a.module).requires_grad_(False) for a in actors]
-    target_critics = [copy.deepcopy(c.module).requires_grad_(False) for c in critics]
-    stacked = spec.train.member_batching == "vmap"
-    weights = {
-        "actor": StackedWeights([a.module for a in actors], trainable=stacked),
-        "critic": StackedWeights([c.module for c in critics], trainable=stacked),
-        "target_actor": StackedWeights(target_actors, trainable=False),
-        "target_critic": StackedWeights(target_critics, trainable=False),
-    }
+    return env, eval_env
 
-    def trained(name: str) -> list[torch.Tensor]:
-        """What the optimiser steps: the stacked tensors (vmap) or the modules' parameters."""
-        if stacked:
-            return list(weights[name].tensors.values())
-        return [p for m in weights[name].modules for p in m.parameters()]
 
-    fused = torch.device(spec.device).type in ("cpu", "cuda")
-    actor_optim = torch.optim.Adam(trained("actor"), lr=spec.algo.actor_lr, fused=fused)
-    critic_optim = torch.optim.Adam(trained("critic"), lr=spec.algo.critic_lr, fused=fused)
-    frames = spec.horizon * per
-    low, high = (b.to(spec.device) for b in action_bounds(env.action_spec))
-    noise = spec.algo.noise
-    exploration = PopulationNoise(
-        NoiseConfig(
-            kind=noise.kind,
-            sigma_init=noise.sigma_init,
-            sigma_end=noise.sigma_end,
-            anneal_frames=noise.anneal_episodes * frames,
-            ou_theta=noise.ou_theta,
-            ou_dt=noise.ou_dt,
-            correlation_length=noise.correlation_length,
-        ),
-        low,
-        high,
-        centres=env.layout.centres,
+def make_member(spec: RunSpec, env: EnvBase, seed: int):
+    """Member ``seed``'s actor and its critics (the algorithm's count), initialised in that
+    order from the global RNG seeded with ``seed``."""
+    field_shape = tuple(env.observation_spec[OBS_KEY].shape[-2:])
+    descriptor_dim = env.observation_spec[DESCRIPTOR_KEY].shape[-1]
+    torch.manual_seed(seed)
+    actor = make_actor(
+        spec.algorithm.actor,
+        field_shape,
+        env.action_spec,
+        spec.model,
+        descriptor_dim,
+        **spec.algo.actor_settings(),
     )
-    # Never more slots than the run has transitions: same content, no 20 GB reservation
-    # for a 1e6-transition buffer of 50x50 fields.
-    capacity = min(spec.algo.buffer_size, spec.train.episodes * frames)
+    critics = [
+        make_critic(field_shape, env.action_spec, spec.model, action_field=env.adapter)
+        for _ in range(spec.algorithm.critics)
+    ]
+    return actor.to(spec.device), [c.to(spec.device) for c in critics]
+
+
+def make_replay(spec: RunSpec) -> PopulationReplay:
+    """The members' replay: never more slots than the run has transitions (the same content
+    as ``algo.buffer_size`` slots, without reserving them)."""
+    run = spec.train.episodes * spec.horizon * spec.train.num_envs
+    return PopulationReplay(spec.population, min(spec.algo.buffer_size, run), spec.device)
+
+
+def build_population(spec: RunSpec) -> Population:
+    """Every shared piece for the members ``spec.seeds`` (their order is the member order);
+    the algorithm's learner is built on it (:func:`make_learner`)."""
+    env, eval_env = make_envs(spec)
+    actors, critics = zip(*(make_member(spec, env, s) for s in spec.seeds), strict=True)
+    frames = spec.horizon * spec.train.num_envs
+    low, high = (b.to(spec.device) for b in action_bounds(env.action_spec))
     return Population(
-        seeds=list(seeds),
-        algo=spec.algo.name,
+        seeds=spec.seeds,
+        algorithm=spec.algorithm,
         env=env,
         eval_env=eval_env,
         actors=list(actors),
-        critics=list(critics),
-        target_actors=target_actors,
-        target_critics=target_critics,
-        weights=weights,
+        critics=[c[0] for c in critics],
+        twins=[c[1:] for c in critics],
+        actor_weights=StackedWeights(
+            [a.module for a in actors], trainable=spec.train.member_batching == "vmap"
+        ),
         batching=spec.train.member_batching,
-        actor_optim=actor_optim,
-        critic_optim=critic_optim,
-        noise=exploration,
-        generators=[member_generator(s, spec.device) for s in seeds],
-        replay=PopulationReplay(n, capacity, spec.device),
+        noise=PopulationNoise(spec.algo.noise, frames, low, high, centres=env.layout.centres),
+        generators=[member_generator(s, spec.device) for s in spec.seeds],
+        replay=make_replay(spec),
         descriptors=env.layout.centres.to(spec.device, torch.float32),
         low=low,
         high=high,
         field_shape=tuple(env.observation_spec[OBS_KEY].shape[-2:]),
         descriptor_dim=env.observation_spec[DESCRIPTOR_KEY].shape[-1],
-        envs_per_member=per,
+        envs_per_member=spec.train.num_envs,
         frames_per_episode=frames,
-        batch_size=spec.algo.batch_size,
-        reward_scale=spec.algo.reward_scale,
-        gamma=spec.algo.gamma,
-        tau=spec.algo.tau,
         device=spec.device,
-        alive=[True] * n,
+        alive=[True] * spec.population,
     )
+
+
+def make_learner(spec: RunSpec, population: Population):
+    """The learner of ``spec``'s algorithm (:attr:`pdrl.algorithms.Algorithm.learner`) for
+    ``population``."""
+    return spec.algorithm.learner_class()(population, spec.algo)
 
 
 class PopulationPolicy(TensorDictModuleBase):
@@ -439,142 +398,3 @@ class PopulationPolicy(TensorDictModuleBase):
             action = torch.where(dead[:, None, None], pop.mid_action(1), action)
         tensordict.set(ACTION_KEY, action.reshape(n * rows, k))
         return tensordict
-
-
-@dataclass
-class PopulationUpdater:
-    """Gradient updates of every live member: sample -> losses + backward -> Adam -> targets.
-
-    The replay keeps the env's rewards; the losses see them times ``reward_scale`` (so ``Q`` is
-    in scaled units). ``timings`` accumulates seconds per phase: ``sample``,
-    ``loss_backward``, ``optimizer``, ``target_update``.
-    """
-
-    pop: Population
-    timings: dict[str, float] = field(default_factory=lambda: defaultdict(float))
-    updates: int = 0
-
-    def __post_init__(self) -> None:
-        pop, w = self.pop, self.pop.weights
-        # detached views of the critics' weights (they follow the in-place optimiser steps):
-        # the actor loss differentiates Q through the action only
-        self._frozen = [
-            {name: p.detach() for name, p in c.module.named_parameters()} for c in pop.critics
-        ]
-        self._frozen_stacked = {name: t.detach() for name, t in w["critic"].tensors.items()}
-        self._online = [t.detach() for k in ("actor", "critic") for t in w[k].tensors.values()]
-        self._targets = [
-            t for k in ("target_actor", "target_critic") for t in w[k].tensors.values()
-        ]
-
-    def _samples(self, n: int):
-        """Yield ``n`` minibatches ``{key: (N, B, ...)}``, drawn ``SAMPLE_CHUNK`` at a time.
-
-        The buffer does not change during an episode's updates, so drawing ``c`` batches of
-        ``B`` i.i.d. indices at once is the same distribution as ``c`` separate draws.
-        """
-        pop, size = self.pop, self.pop.batch_size
-        for first in range(0, n, SAMPLE_CHUNK):
-            c = min(SAMPLE_CHUNK, n - first)
-            big = pop.replay.sample(pop.generators, c * size)
-            if pop.reward_scale != 1.0:
-                big[("next", "reward")] = big[("next", "reward")] * pop.reward_scale
-            for i in range(c):
-                yield {key: v[:, i * size : (i + 1) * size] for key, v in big.items()}
-
-    def _losses(self, i: int, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """Member ``i``'s critic and actor losses on its slice of ``batch`` (scalars), through
-        its own modules (``loop``)."""
-        pop = self.pop
-        obs, action = batch["observation"][i], batch["action"][i]
-        next_obs = batch[("next", "observation")][i]
-        reward = batch[("next", "reward")][i]
-        alive = 1.0 - batch[("next", "terminated")][i].float()
-        with torch.no_grad():
-            next_q = pop.target_critics[i](next_obs, pop.act(i, next_obs, target=True))
-            target = reward + pop.gamma * alive * next_q
-        critic = pop.critics[i].module
-        loss_value = (critic(obs, action) - target).square().mean()
-        q_policy = functional_call(critic, self._frozen[i], (obs, pop.act(i, obs)))
-        return loss_value, -q_policy.mean()
-
-    def _stacked_losses(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """Every member's critic and actor losses ``(N,)`` in one vmap call each (``vmap``)."""
-        pop, critic = self.pop, self.pop.weights["critic"]
-        obs, action = batch["observation"], batch["action"]
-        next_obs = batch[("next", "observation")]
-        alive = 1.0 - batch[("next", "terminated")].float()
-        with torch.no_grad():
-            next_q = pop.weights["target_critic"](next_obs, pop.act_all(next_obs, target=True))
-            target = batch[("next", "reward")] + pop.gamma * alive * next_q
-        loss_value = (critic(obs, action) - target).square().mean(dim=(1, 2))
-        q_policy = critic(obs, pop.act_all(obs), params=self._frozen_stacked)
-        return loss_value, -q_policy.mean(dim=(1, 2))
-
-    def _all_losses(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(N,)`` critic and actor losses; a failed member's are 0 under ``loop`` (not
-        computed) and whatever they are under ``vmap`` (masked by the caller)."""
-        pop = self.pop
-        if pop.batching == "vmap":
-            return self._stacked_losses(batch)
-        zero = torch.zeros((), device=pop.device)
-        pairs = [self._losses(i, batch) if pop.alive[i] else (zero, zero) for i in range(pop.size)]
-        return torch.stack([v for v, _ in pairs]), torch.stack([a for _, a in pairs])
-
-    def update(self, n: int, episode: int) -> tuple[list[float | None], list[float | None]]:
-        """Run ``n`` updates; return each member's mean critic and actor loss (``None`` for a
-        member that is failed at the end).
-
-        A member whose loss is non-finite is marked failed (message naming the loss, the
-        episode and the update) before the optimiser step, and leaves the sum.
-        """
-        pop, tm = self.pop, self.timings
-        critic_sum = torch.zeros(pop.size, device=pop.device)
-        actor_sum = torch.zeros(pop.size, device=pop.device)
-        clock = time.perf_counter
-        samples = self._samples(n)
-        live = torch.tensor(pop.alive, device=pop.device)  # rebuilt only when a member fails
-        for _ in range(n):
-            t0 = clock()
-            batch = next(samples)
-            t1 = clock()
-            if not any(pop.alive):
-                break
-            values, actors = self._all_losses(batch)
-            per_member = values + actors
-            bad = live & ~torch.isfinite(per_member)
-            if bool(bad.any()):
-                for j in bad.nonzero().flatten().tolist():
-                    try:
-                        check_losses(
-                            {"critic loss": values[j], "actor loss": actors[j]},
-                            episode,
-                            self.updates + 1,
-                        )
-                    except Divergence as err:
-                        pop.fail(j, str(err))
-                live = live & ~bad
-            pop.critic_optim.zero_grad(set_to_none=True)
-            pop.actor_optim.zero_grad(set_to_none=True)
-            if any(pop.alive):
-                torch.where(live, per_member, 0.0).sum().backward()
-            t2 = clock()
-            pop.critic_optim.step()
-            pop.actor_optim.step()
-            t3 = clock()
-            torch._foreach_lerp_(self._targets, self._online, pop.tau)
-            t4 = clock()
-            self.updates += 1
-            critic_sum += torch.where(live, values.detach(), 0.0)
-            actor_sum += torch.where(live, actors.detach(), 0.0)
-            tm["sample"] += t1 - t0
-            tm["loss_backward"] += t2 - t1
-            tm["optimizer"] += t3 - t2
-            tm["target_update"] += t4 - t3
-        scale = 1.0 / max(n, 1)
-        critic = (critic_sum * scale).tolist()
-        actor = (actor_sum * scale).tolist()
-        return (
-            [c if pop.alive[i] else None for i, c in enumerate(critic)],
-            [a if pop.alive[i] else None for i, a in enumerate(actor)],
-        )

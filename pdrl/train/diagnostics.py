@@ -10,10 +10,10 @@ hot); a good policy's action ``u_i`` does the same (the proportional controller
   ``dQ/du_i`` and ``-Tbar_i``;
 - ``action_corr``: the same between ``u_i`` and ``-Tbar_i``.
 
-Both lie in ``[-1, 1]``; a critic that sees ``u`` only as a flat vector (no spatial
-structure) sits near 0. A state where either vector is constant across actuators (a
-saturated policy, a uniform field) has no correlation and is left out of the mean; with no
-state left the value is NaN.
+Both lie in ``[-1, 1]``; a critic (policy) without spatial credit assignment, whose
+``dQ/du_i`` (``u_i``) does not follow the region's temperature, sits near 0. A state where
+either vector is constant across actuators (a saturated policy, a uniform field) has no
+correlation and is left out of the mean; with no state left the value is NaN.
 
 :func:`credit_assignment` is the arithmetic on tensors; :func:`critic_action_gradient` and
 :func:`credit_diagnostics` take the critic and the evaluation rollout. Nothing here draws

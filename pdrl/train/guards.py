@@ -1,4 +1,4 @@
-"""Run guards: stop on non-finite numbers with a precise message; turn SIGTERM into a clean stop."""
+"""Run guards: raise on non-finite numbers, naming what and where; SIGTERM becomes a clean stop."""
 
 from __future__ import annotations
 
@@ -11,7 +11,11 @@ from tensordict import TensorDictBase
 
 
 class Divergence(FloatingPointError):
-    """A field, reward, action or loss went non-finite; the message names what and where."""
+    """A field, reward or loss went non-finite; the message names what and where.
+
+    (A non-finite action is caught by :class:`~pdrl.train.components.PopulationPolicy`, which
+    marks the member failed without raising.)
+    """
 
 
 def _count_bad(t: torch.Tensor) -> int:

@@ -1,9 +1,15 @@
 """Scalar loggers for dashboards: wandb (offline by default), TorchRL CSV, or none.
 
 ``metrics.csv`` in the run folder is the record of a run and is written whatever the logger;
-the logger only mirrors it (plus losses and throughput) to a dashboard. A logger
-never stops training: if wandb fails to start, or raises later (network lost), a warning is
-printed and logging continues to CSV files under ``<run dir>/logs``.
+the logger mirrors it to a dashboard. What the trainer logs, at step = episode: the episode's
+``metrics.csv`` row without ``episode`` and without its empty cells (env steps, rewards,
+losses, noise scale, wall time and, at evaluations, the evaluation reward and the
+credit-assignment diagnostics), plus the throughput ``env_steps_per_s`` and, once learning
+has started, ``updates_per_s``; at step 0 of a fresh run, the reference controllers' scores
+(``reference/<name>``); on wandb only, with ``train.eval_frames``, the evaluation frame image
+(``eval/frame``). A logger never stops training: if wandb fails to start, or raises later
+(network lost), a warning is printed and logging continues to CSV files under
+``<run dir>/logs``.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from torchrl.record.loggers import CSVLogger, Logger
 
 
 class ScalarLogger:
-    """Logs ``{name: value}`` per episode to a TorchRL logger, falling back to CSV on error."""
+    """Logs ``{name: value}`` at a step to a TorchRL logger, falling back to CSV on error."""
 
     def __init__(self, backend: Logger | None, run_dir: Path, exp_name: str) -> None:
         self.backend = backend

@@ -3,7 +3,7 @@
 Every file a reader may look at while the run is alive is written so that a kill at any
 instant leaves either the old or the new content, never a torn file: ``status.json``,
 ``config.yaml``, checkpoints and replay chunks go through a temp file in the same folder and
-``os.replace`` (checkpoints and replay chunks are fsynced first, so they also survive an OS
+``os.replace`` (all but ``status.json`` are fsynced first, so they also survive an OS
 crash); ``metrics.csv`` is appended one complete line at a time and fsynced (before the
 checkpoint that counts the row, so an OS crash cannot leave a checkpoint ahead of its rows),
 and on resume it is rewritten (atomically) to the checkpointed episode, which drops a torn
@@ -60,8 +60,9 @@ def _naming(path: Path) -> Iterator[None]:
 def atomic_write_bytes(path: Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` through ``<path>.tmp`` + ``os.replace``.
 
-    ``durable`` also fsyncs the temp file first, so the new content survives an OS crash,
-    not just a killed process (used for checkpoints and replay chunks, which resume needs).
+    ``durable`` (the default) also fsyncs the temp file first, so the new content survives an
+    OS crash, not just a killed process (what resume reads needs it; ``status.json`` and
+    ``references.json`` are written without).
     """
     tmp = path.with_name(path.name + ".tmp")
     with _naming(tmp), open(tmp, "wb") as f:

@@ -14,7 +14,7 @@ member) see ``N`` ordinary runs.
 
 Reproducibility and resume. Member ``s`` is the experiment ``seed=s`` (see
 :mod:`pdrl.train.components`): training episode ``n`` re-seeds its envs with
-``episode_seed(s, n)`` before its reset, its networks are initialised from the global RNG
+``training_episode_seed(s, n)`` before its reset, its networks are initialised from the global RNG
 seeded with ``s``, and every other draw comes from its own generator, whose state is saved in
 its checkpoint with its networks, target networks, its slice of both Adam states, the noise
 schedule, the counters and the number of replay chunks; the replay itself is journaled per
@@ -63,13 +63,15 @@ from pdrl.train.components import (
     REPLAY_KEYS,
     Population,
     PopulationPolicy,
-    PopulationUpdater,
     build_population,
+    make_learner,
 )
 from pdrl.train.diagnostics import DIAGNOSTIC_COLUMNS, credit_diagnostics
 from pdrl.train.guards import Divergence, StopFlag, check_batch
+from pdrl.train.learners.base import Learner
 from pdrl.train.loggers import ScalarLogger, make_logger, prune_csv_mirrors
 from pdrl.train.rundir import RunFolder, Unresumable, atomic_torch_save, atomic_write_bytes
+from pdrl.train.timing import Timings
 
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 143  # 128 + SIGTERM, what schedulers expect from a pre-empted job
@@ -96,7 +98,7 @@ full disk, a bug): unlike a diverged member, a crashed one is resumed by a rerun
 RESTART_HINT = "rerun with train.restart=true to start it over (its metrics are deleted)"
 
 
-def episode_seed(seed: int, episode: int) -> int:
+def training_episode_seed(seed: int, episode: int) -> int:
     """Env seed of training episode ``episode`` (1-based) of a run with seed ``seed``."""
     state = np.random.SeedSequence([seed, episode]).generate_state(2, dtype=np.uint32)
     return int(state[0]) << 30 ^ int(state[1])
@@ -171,12 +173,6 @@ def member_config(config: dict[str, Any], seed: int, population: int) -> dict[st
     return {**config, "seed": seed, "population": population}
 
 
-def _owned(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """``state`` with every tensor copied into its own storage: a member's weights are views
-    of the population's stacked tensors, and ``torch.save`` of a view writes its whole base."""
-    return {k: v.detach().clone() for k, v in state.items()}
-
-
 class Trainer:
     """Train ``spec`` (``spec.population`` members) into ``run_dir``, resuming any member
     folder that holds a checkpoint of the same config.
@@ -200,6 +196,7 @@ class Trainer:
             for seed in spec.seeds
         ]
         self.pop: Population | None = None
+        self.learner: Learner | None = None
 
     # ---------------------------------------------------------------- preflight
     def _check_resume_config(self, member: Member, saved: dict, where: str) -> None:
@@ -216,42 +213,28 @@ class Trainer:
             )
 
     # ---------------------------------------------------------------- state
-    def _checkpoint_state(self, i: int, episode: int, steps: int, wall: float, upd) -> dict:
-        p = self.pop
+    def _checkpoint_state(self, i: int, episode: int, steps: int, wall: float) -> dict:
+        """Member ``i``'s checkpoint (:data:`~pdrl.train.checkpoint.SECTIONS`): what the
+        trainer owns (progress, config) and the population's and learner's state dicts."""
         return {
             "format": FORMAT,
-            "episode": episode,
-            "env_steps": steps,
-            "updates": upd.updates,
-            "wall_time_s": wall,
-            "actor": _owned(p.actors[i].module.state_dict()),
-            "critic": _owned(p.critics[i].module.state_dict()),
-            "target_actor": _owned(p.target_actors[i].state_dict()),
-            "target_critic": _owned(p.target_critics[i].state_dict()),
-            "actor_optim": p.optim_state("actor", i),
-            "critic_optim": p.optim_state("critic", i),
-            "noise": p.noise.state_dict(),
-            "generator": p.generators[i].get_state(),
-            "replay_chunks": episode,
+            "progress": {
+                "episode": episode,
+                "env_steps": steps,
+                "updates": self.learner.updates,
+                "wall_time_s": wall,
+            },
+            "population": self.pop.state_dict(i),
+            "learner": self.learner.state_dict(i),
             "config": _resume_relevant(self.members[i].config),
         }
-
-    def _restore_member(self, i: int, state: dict) -> None:
-        p = self.pop
-        p.actors[i].module.load_state_dict(state["actor"])
-        p.critics[i].module.load_state_dict(state["critic"])
-        p.target_actors[i].load_state_dict(state["target_actor"])
-        p.target_critics[i].load_state_dict(state["target_critic"])
-        p.load_optim_state("actor", i, state["actor_optim"])
-        p.load_optim_state("critic", i, state["critic_optim"])
-        p.generators[i].set_state(state["generator"])
 
     def _resume_point(self, live: list[Member]) -> tuple[int, dict[int, tuple[dict, Path]]]:
         """The newest episode that every live member has a checkpoint of (0: none), and those
         checkpoints (state, file) by member seed. A member killed between two members'
         checkpoint writes falls back to its previous generation, which is that episode."""
         found = {
-            m.seed: {s["episode"]: (s, path) for s, path in load_checkpoints(m.folder)}
+            m.seed: {s["progress"]["episode"]: (s, path) for s, path in load_checkpoints(m.folder)}
             for m in live
         }
         for m in live:
@@ -357,7 +340,7 @@ class Trainer:
         ]
         references = self.write_references(need_refs) if need_refs else None
         self.pop = p = build_population(spec)
-        upd = PopulationUpdater(p)
+        self.learner = make_learner(spec, p)
         for i, m in enumerate(self.members):
             if m.previously_failed is not None:
                 p.fail(i, m.previously_failed)
@@ -366,7 +349,7 @@ class Trainer:
         journals = [ReplayJournal(m.folder) for m in self.members]
         if start:
             try:
-                self._restore(start, states, upd, journals if start < total else None)
+                self._restore(start, states, journals if start < total else None)
             except Unresumable as err:
                 self._refuse(live, err)
             note = f"resumed from {found[live[0].seed][1].name} at episode {start}"
@@ -377,8 +360,9 @@ class Trainer:
                     for path in (m.folder.metrics, m.folder.checkpoint, m.folder.checkpoint_prev):
                         path.unlink(missing_ok=True)
             note = "started"
-        steps = states[live[0].seed]["env_steps"] if start else 0
-        wall0 = states[live[0].seed]["wall_time_s"] if start else 0.0
+        progress = states[live[0].seed]["progress"] if start else {}
+        steps = progress.get("env_steps", 0)
+        wall0 = progress.get("wall_time_s", 0.0)
         for _, m in self._live():
             exp_name = f"{spec.env_name}-k{spec.action_dim}-{spec.algo.name}-seed{m.seed}"
             prune_csv_mirrors(m.folder.root, start)  # episodes after start are logged again
@@ -390,7 +374,7 @@ class Trainer:
         if start:
             print(f"{self.root}: {note}")
         try:
-            result = self._loop(upd, journals, start, steps, wall0)
+            result = self._loop(journals, start, steps, wall0)
         except KeyboardInterrupt:
             for _, m in self._live():
                 m.folder.write_status("running", m.done, total, "interrupted; rerun to resume")
@@ -405,17 +389,16 @@ class Trainer:
                     m.logger.close()
         return result
 
-    def _restore(self, start: int, states: dict[int, dict], upd, journals) -> None:
+    def _restore(self, start: int, states: dict[int, dict], journals) -> None:
         """Load every live member's checkpoint of episode ``start`` and, unless ``journals`` is
         ``None`` (nothing left to train), the replay (a failed member's slots are zeros)."""
         p = self.pop
         live = self._live()
         for i, m in live:
-            self._restore_member(i, states[m.seed])
+            p.load_state_dict(i, states[m.seed]["population"])
+            self.learner.load_state_dict(i, states[m.seed]["learner"])
             m.folder.truncate_metrics(start)
-        first = states[live[0][1].seed]
-        p.noise.load_state_dict(first["noise"])
-        upd.updates = first["updates"]
+        self.learner.updates = states[live[0][1].seed]["progress"]["updates"]
         if journals is None:
             return
         chunks = {i: journals[i].read(start) for i, _ in live}
@@ -429,11 +412,12 @@ class Trainer:
                 {key: torch.stack([c.get(key) for c in per_member]) for key in REPLAY_KEYS}
             )
 
-    def _loop(self, upd: PopulationUpdater, journals, start: int, steps: int, wall0: float):
-        spec, p = self.spec, self.pop
+    def _loop(self, journals, start: int, steps: int, wall0: float):
+        spec, p, learner = self.spec, self.pop, self.learner
         total, frames = spec.train.episodes, p.frames_per_episode
         n_updates = max(1, round(spec.algo.updates_per_step * frames))
         session = time.perf_counter()
+        timed = Timings().phase
         policy = PopulationPolicy(p)
         bar = tqdm(
             total=total,
@@ -445,18 +429,18 @@ class Trainer:
         )
         with StopFlag() as stop, bar:
             for n in range(start + 1, total + 1):
-                t0 = time.perf_counter()
-                batch = self._collect(policy, n)
-                t_collect = time.perf_counter() - t0
+                with timed("collect") as clock:
+                    batch = self._collect(policy, n)
+                t_collect = clock.seconds
                 self._store(batch, n, journals)
                 steps += frames
                 learn = n > spec.algo.warmup_episodes
                 sigma = p.noise.sigma if learn else None  # the scale episode n explored with
                 if learn:
                     p.noise.step(frames)  # anneal by one episode before its updates
-                t1 = time.perf_counter()
-                losses = upd.update(n_updates, n) if learn else ([None] * p.size,) * 2
-                t_update = time.perf_counter() - t1
+                with timed("update") as clock:
+                    losses = learner.update(n_updates, n) if learn else ([None] * p.size,) * 2
+                t_update = clock.seconds
                 evals = self._maybe_evaluate(n)
                 self._record_failures()
                 if not any(p.alive):
@@ -485,7 +469,7 @@ class Trainer:
                 bar.update(1)
                 if n % spec.train.checkpoint_every == 0 or n == total or stop.requested:
                     for i, m in self._live():
-                        save_checkpoint(m.folder, self._checkpoint_state(i, n, steps, wall, upd))
+                        save_checkpoint(m.folder, self._checkpoint_state(i, n, steps, wall))
                 if stop.requested and n < total:
                     msg = f"stopped by {stop.name} after episode {n}; rerun the command to resume"
                     for _, m in self._live():
@@ -503,7 +487,7 @@ class Trainer:
         p = self.pop
         policy.start_episode(n)
         policy.mode = "random" if n <= self.spec.algo.warmup_episodes else "explore"
-        p.env.set_group_seeds([episode_seed(s, n) for s in p.seeds])
+        p.env.set_group_seeds([training_episode_seed(s, n) for s in p.seeds])
         try:
             with torch.no_grad():
                 batch = p.env.rollout(p.env.horizon, policy, break_when_any_done=False)
@@ -658,12 +642,7 @@ class Trainer:
         spec, p = self.spec, self.pop
         for i, m in self._live():
             payload = actor_payload(
-                p.actors[i],
-                spec.algo.name,
-                p.field_shape,
-                p.env.action_spec,
-                spec.model,
-                p.descriptor_dim,
+                p.actors[i], spec, p.field_shape, p.env.action_spec, p.descriptor_dim
             )
             atomic_torch_save(payload, m.folder.actor)
             m.folder.write_status("completed", total, total, f"completed {total} episodes")

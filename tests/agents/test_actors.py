@@ -1,17 +1,22 @@
-"""The three actors: shapes and bounds, descriptor equivariance, any-k evaluation, ensemble
-independence (zero cross-gradients) and equality with a Python loop of separate networks."""
+"""The three actors (joint, separate, descriptor) of every registered algorithm: shapes and
+bounds, descriptor equivariance, any-k evaluation, ensemble independence (zero
+cross-gradients), equality with a Python loop of separate networks, and the registry's actor
+kinds and settings matching the actor builders."""
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
+import re
+
 import pytest
 import torch
+from agent_helpers import small_actor, small_model
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from pdrl.agents import (
-    ALGO_NAMES,
     DescriptorActor,
-    ModelConfig,
     SharedInputEnsemble,
     make_actor,
     make_critic,
@@ -19,6 +24,9 @@ from pdrl.agents import (
 )
 from pdrl.agents.actors import DescriptorFeatures
 from pdrl.agents.encoders import CNNEncoder, MLPEncoder, resolve_encoder_kind
+from pdrl.agents.factory import ACTORS
+from pdrl.algorithms import ALGO_NAMES, ALGORITHMS
+from pdrl.config import compose_spec
 from pdrl.envs import make_env
 from pdrl.envs.actuators import layout_for
 
@@ -32,7 +40,6 @@ PAPER_DIMS = [
     ("heat_invader", 100, (50, 50), (-0.5, 0.0)),
     ("heat_invader", 200, (50, 50), (-0.5, 0.0)),
 ]
-SMALL = ModelConfig(hidden=16, head_hidden=8, sep_hidden=4)
 
 
 def _td(field_shape, k, batch=3, scale=1.0, seed=0):
@@ -51,7 +58,7 @@ def _td(field_shape, k, batch=3, scale=1.0, seed=0):
 def test_actor_shape_and_bounds_for_every_paper_dim(algo, env, k, field_shape, bounds):
     low, high = bounds
     spec = Bounded(low, high, shape=(1, k))
-    actor = make_actor(algo, field_shape, spec, SMALL)
+    actor = small_actor(algo, field_shape, spec)
     for scale in (1.0, 1e4):  # 1e4 saturates the tanh: outputs must still stay in the box
         td = actor(_td(field_shape, k, scale=scale))
         action = td["action"]
@@ -63,13 +70,13 @@ def test_actor_shape_and_bounds_for_every_paper_dim(algo, env, k, field_shape, b
 def test_untrained_actor_starts_near_the_middle_of_the_box():
     spec = Bounded(-0.5, 0.0, shape=(25,))
     for algo in ALGO_NAMES:
-        action = make_actor(algo, (50, 50), spec, SMALL)(_td((50, 50), 25))["action"]
+        action = small_actor(algo, (50, 50), spec)(_td((50, 50), 25))["action"]
         assert torch.allclose(action, torch.full_like(action, -0.25), atol=0.01)
 
 
 def test_descriptor_actor_is_permutation_equivariant():
     torch.manual_seed(0)
-    actor = make_actor("ddpg_ad", (6, 6), Bounded(-1.0, 1.0, shape=(36,)), SMALL)
+    actor = small_actor("descriptor", (6, 6), Bounded(-1.0, 1.0, shape=(36,)))
     td = _td((6, 6), 36, batch=4)
     perm = torch.randperm(36)
     permuted = td.clone()
@@ -80,7 +87,7 @@ def test_descriptor_actor_is_permutation_equivariant():
 
 def test_descriptor_actor_batched_distinct_descriptors_match_one_by_one():
     torch.manual_seed(0)
-    actor = make_actor("ddpg_ad", (6, 6), Bounded(-1.0, 1.0, shape=(36,)), SMALL)
+    actor = small_actor("descriptor", (6, 6), Bounded(-1.0, 1.0, shape=(36,)))
     obs, desc = torch.randn(3, 6, 6), torch.rand(3, 36, 2)  # a different layout per element
     batched = actor.module(obs, desc)
     single = torch.cat([actor.module(obs[i : i + 1], desc[i : i + 1]) for i in range(3)])
@@ -90,7 +97,7 @@ def test_descriptor_actor_batched_distinct_descriptors_match_one_by_one():
 def test_descriptor_actor_runs_on_another_layout_without_retraining():
     torch.manual_seed(0)
     env = make_env("heat_invader", 25, num_envs=2, seed=0)
-    actor = make_actor("ddpg_ad", (50, 50), env.action_spec, SMALL)
+    actor = small_actor("descriptor", (50, 50), env.action_spec)
     before = {k: v.clone() for k, v in actor.state_dict().items()}
     with torch.no_grad():
         assert env.rollout(3, actor)["action"].shape == (2, 3, 25)
@@ -101,8 +108,9 @@ def test_descriptor_actor_runs_on_another_layout_without_retraining():
     assert all(torch.equal(before[k], v) for k, v in actor.state_dict().items())
 
 
-def test_fixed_k_actors_reject_a_layout_of_another_size():
-    actor = make_actor("ddpg", (50, 50), Bounded(-0.5, 0.0, shape=(25,)), SMALL)
+@pytest.mark.parametrize("kind", ["joint", "separate"])
+def test_fixed_k_actors_reject_a_layout_of_another_size(kind):
+    actor = small_actor(kind, (50, 50), Bounded(-0.5, 0.0, shape=(25,)))
     env = make_env("heat_invader", 100, seed=0)
     with pytest.raises(ValueError, match="action must have shape"):
         env.rollout(1, actor)
@@ -124,7 +132,7 @@ def test_ensemble_gradient_of_action_i_wrt_network_j_is_zero():
 
 def test_sep_actor_action_i_depends_only_on_head_i():
     torch.manual_seed(0)
-    actor = make_actor("ddpg_sep", (6, 6), Bounded(-1.0, 1.0, shape=(36,)), SMALL).module
+    actor = small_actor("separate", (6, 6), Bounded(-1.0, 1.0, shape=(36,))).module
     obs = torch.randn(2, 6, 6)
     heads = actor.heads
     out = actor(obs)
@@ -164,14 +172,37 @@ def test_descriptor_actor_rejects_non_uniform_bounds_and_bad_features():
     assert DescriptorFeatures(2, "fourier", 3)(torch.rand(5, 2)).shape == (5, 14)
 
 
-def test_unknown_algo_is_rejected():
-    with pytest.raises(ValueError, match="algo.name='td3'"):
-        make_actor("td3", (3, 3), Bounded(-1.0, 1.0, shape=(9,)), SMALL)
+def test_unknown_actor_kind_is_rejected():
+    # make_actor takes the actor kind (ALGORITHMS[name].actor), not an algorithm name
+    message = "actor kind 'td3' is not one of ['joint', 'separate', 'descriptor']"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        make_actor("td3", (3, 3), Bounded(-1.0, 1.0, shape=(9,)), small_model())
+
+
+def _builder_settings(kind: str) -> set[str]:
+    """The keyword-only parameters of the builder of actor ``kind``: its settings."""
+    parameters = inspect.signature(ACTORS[kind]).parameters.values()
+    return {p.name for p in parameters if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+@pytest.mark.parametrize("name", ALGO_NAMES)
+def test_every_algorithm_has_a_known_actor_kind_whose_builder_takes_its_actor_settings(name):
+    entry = ALGORITHMS[name]
+    assert entry.actor in ACTORS
+    declared = {f.name for f in dataclasses.fields(entry.config) if f.metadata.get("actor")}
+    assert declared == _builder_settings(entry.actor)
+    # the training config of the algorithm: its actor_settings() build its actor
+    spec = compose_spec(f"algo={name}", "logger=none")
+    assert type(spec.algo) is entry.config
+    settings = spec.algo.actor_settings()
+    assert set(settings) == _builder_settings(entry.actor)
+    actor = make_actor(entry.actor, (6, 6), Bounded(-1.0, 1.0, shape=(36,)), spec.model, **settings)
+    assert actor(_td((6, 6), 36))["action"].shape == (3, 36)
 
 
 def test_concat_critic_shape_and_action_normalisation():
     spec = Bounded(-0.5, 0.0, shape=(25,))
-    critic = make_critic((50, 50), spec, ModelConfig(hidden=16, critic="concat"))
+    critic = make_critic((50, 50), spec, small_model(critic="concat"))
     td = _td((50, 50), 25, batch=4)
     td["action"] = torch.full((4, 25), -0.25)
     assert critic(td)["state_action_value"].shape == (4, 1)

@@ -1,26 +1,31 @@
 """The field critic and the descriptor actor's local read-out: shapes, the action seen as a
-field through the env's adapter, locality, any-k evaluation, and the bilinear read-out."""
+field through the env's adapter, locality, any-k evaluation, the bilinear read-out, where
+every actor starts, and the ``actor.pt`` round trip."""
 
 from __future__ import annotations
 
 import pytest
 import torch
+from agent_helpers import small_actor, small_model
 from torchrl.data import Bounded
 
-from pdrl.agents import ModelConfig, make_actor, make_critic
+from pdrl.agents import make_actor, make_critic
 from pdrl.agents.actors import ActionScaler, bilinear_weights
 from pdrl.agents.encoders import FieldFeatureMap
+from pdrl.algorithms import ALGO_NAMES
+from pdrl.config import compose_spec
 from pdrl.envs import make_env
 from pdrl.envs.actuators import grid_layout, make_adapter
 
-SMALL = ModelConfig(hidden=16, head_hidden=8, critic_channels=4, local_channels=4)
+SMALL = small_model(critic_channels=4)
+LOCAL = {"local_channels": 4}  # the descriptor actor's local read-out
 
 
 @pytest.mark.parametrize(("env_name", "k"), [("pde_model", 36), ("heat_invader", 200)])
 def test_field_critic_shapes_and_grad_reaches_every_actuator(env_name, k):
     env = make_env(env_name, k)
     field_shape = tuple(env.observation_spec["observation"].shape[-2:])
-    cfg = ModelConfig(hidden=16)  # the default critic width
+    cfg = small_model(critic_channels=16)  # conf/config.yaml's critic width
     critic = make_critic(field_shape, env.action_spec, cfg, action_field=env.adapter).module
     torch.manual_seed(0)
     obs = torch.randn(3, *field_shape)
@@ -56,7 +61,7 @@ def test_field_critic_needs_the_adapter_and_a_known_kind():
     with pytest.raises(ValueError, match="needs the env's adapter"):
         make_critic((2, 2), spec, SMALL)
     with pytest.raises(ValueError, match="model.critic='mlp'"):
-        make_critic((2, 2), spec, ModelConfig(critic="mlp"))
+        make_critic((2, 2), spec, small_model(critic="mlp"))
 
 
 def test_feature_map_is_local():
@@ -91,7 +96,7 @@ def test_local_actor_responds_to_the_field_near_each_actuator():
     through the local path; the action of a far actuator changes only through the global code."""
     torch.manual_seed(0)
     env = make_env("heat_invader", 100)
-    actor = make_actor("ddpg_ad", (50, 50), env.action_spec, SMALL).module
+    actor = small_actor("descriptor", (50, 50), env.action_spec, SMALL, **LOCAL).module
     desc = env.layout.centres
     obs = torch.zeros(1, 50, 50)
     hot = obs.clone()
@@ -108,17 +113,16 @@ def test_local_actor_responds_to_the_field_near_each_actuator():
 
 def test_paper_head_without_local_read_out():
     env = make_env("heat_invader", 25)
-    cfg = ModelConfig(hidden=16, head_hidden=8, local_channels=0)
-    actor = make_actor("ddpg_ad", (50, 50), env.action_spec, cfg).module
+    actor = small_actor("descriptor", (50, 50), env.action_spec, local_channels=0).module
     assert actor.local is None
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
+@pytest.mark.parametrize("algo", ALGO_NAMES)
 def test_initial_action_sets_where_every_actor_starts(algo):
     torch.manual_seed(0)
     env = make_env("heat_invader", 25)
-    cfg = ModelConfig(hidden=16, head_hidden=8, sep_hidden=4, initial_action=-0.05)
-    actor = make_actor(algo, (50, 50), env.action_spec, cfg)
+    cfg = small_model(initial_action=-0.05)
+    actor = small_actor(algo, (50, 50), env.action_spec, cfg)
     with torch.no_grad():
         action = actor(env.reset())["action"]
     # output layers start in U(+-3e-3): the action is within a few 1e-3 of -0.05
@@ -130,22 +134,47 @@ def test_initial_action_outside_the_bounds_is_rejected():
         ActionScaler(torch.tensor(-0.5), torch.tensor(0.0), initial_action=0.0)
 
 
-def test_actor_payload_round_trip_and_old_payloads_load_as_the_paper_head(tmp_path):
-    import dataclasses
+def _spec_and_actor(algo: str, *overrides: str):
+    """A small run spec of ``algo`` on PDE Model k=9 and its actor, seeded."""
+    spec = compose_spec(
+        "env=pde_model", "action_dim=9", f"algo={algo}", "model.hidden=16", *overrides
+    )
+    env = make_env("pde_model", 9)
+    torch.manual_seed(0)
+    actor = make_actor(
+        spec.algorithm.actor, (3, 3), env.action_spec, spec.model, **spec.algo.actor_settings()
+    )
+    return spec, env, actor
 
+
+@pytest.mark.parametrize(
+    ("algo", "overrides"),
+    [(name, ()) for name in ALGO_NAMES] + [("ddpg_ad", ("algo.local_channels=0",))],
+)
+def test_actor_payload_round_trip(algo, overrides, tmp_path):
     from pdrl.agents.io import actor_payload, load_actor
 
-    env = make_env("pde_model", 9)
+    spec, env, actor = _spec_and_actor(algo, *overrides)
     td = env.reset()
-    for local in (8, 0):
-        cfg = ModelConfig(hidden=16, head_hidden=8, local_channels=local)
-        actor = make_actor("ddpg_ad", (3, 3), env.action_spec, cfg)
-        payload = actor_payload(actor, "ddpg_ad", (3, 3), env.action_spec, cfg)
-        if local == 0:  # as written before local_channels existed
-            payload["model"] = {
-                k: v for k, v in dataclasses.asdict(cfg).items() if k != "local_channels"
-            }
-        torch.save(payload, tmp_path / "actor.pt")
-        loaded = load_actor(tmp_path / "actor.pt")
-        with torch.no_grad():
-            assert torch.equal(loaded(td.clone())["action"], actor(td.clone())["action"])
+    payload = actor_payload(actor, spec, (3, 3), env.action_spec)
+    kind, settings = spec.algorithm.actor, spec.algo.actor_settings()
+    assert (payload["algo"], payload["actor"], payload["settings"]) == (algo, kind, settings)
+    torch.save(payload, tmp_path / "actor.pt")
+    loaded = load_actor(tmp_path / "actor.pt")
+    with torch.no_grad():
+        assert torch.equal(loaded(td.clone())["action"], actor(td.clone())["action"])
+    if kind == "descriptor":
+        assert (loaded.module.local is None) == (settings["local_channels"] == 0)
+
+
+def test_old_payloads_without_the_actor_kind_are_refused(tmp_path):
+    """An ``actor.pt`` from before the registry (the algorithm name, no actor kind or settings)
+    gets a clear error instead of a wrong actor."""
+    from pdrl.agents.io import actor_payload, load_actor
+
+    spec, env, actor = _spec_and_actor("ddpg_ad")
+    payload = actor_payload(actor, spec, (3, 3), env.action_spec)
+    del payload["actor"], payload["settings"]
+    torch.save(payload, tmp_path / "actor.pt")
+    with pytest.raises(ValueError, match="written by an older pdrl"):
+        load_actor(tmp_path / "actor.pt")

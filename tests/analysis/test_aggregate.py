@@ -94,7 +94,7 @@ def test_mean_and_se_ignores_nan_and_checks_shape():
 
 @pytest.mark.parametrize("last", [0, -1, 2.5, True])
 def test_final_window_must_be_a_positive_int(sweep, last):
-    with pytest.raises(ValueError, match="last must be a positive int"):
+    with pytest.raises(ValueError, match=rf"^last={last!r} is invalid: must be an integer >= 1"):
         final_performance(sweep.usable(), last=last)
 
 
@@ -121,9 +121,11 @@ def test_smoothing_is_applied_per_seed_before_the_seed_average(sweep):
 
 @pytest.mark.parametrize("smooth", [0, -3, 1.5, True])
 def test_smoothing_window_must_be_a_positive_int(sweep, smooth):
-    with pytest.raises(ValueError, match=f"smooth must be a positive int .* got {smooth!r}"):
+    with pytest.raises(
+        ValueError, match=rf"^smooth={smooth!r} is invalid: must be an integer >= 1"
+    ):
         learning_curves(sweep.usable(), smooth=smooth)
-    with pytest.raises(ValueError, match="window must be a positive int"):
+    with pytest.raises(ValueError, match=r"^window=.* is invalid: must be an integer >= 1"):
         trailing_average(np.zeros((1, 3)), smooth)
 
 

@@ -228,9 +228,9 @@ def test_cli_rejects_a_bad_smoothing_window(eval_sweep, capsys, argv):
 
 
 def test_plot_sweep_rejects_bad_options_before_any_work(eval_sweep):
-    with pytest.raises(ValueError, match="smooth must be a positive int"):
+    with pytest.raises(ValueError, match=r"smooth=0 is invalid: must be an integer >= 1"):
         plot_sweep(eval_sweep, smooth=0)
-    with pytest.raises(ValueError, match="metric must be one of .* got 'eval'"):
+    with pytest.raises(ValueError, match=r"metric=.eval. is invalid: allowed values are"):
         plot_sweep(eval_sweep, metric="eval")
     assert not (eval_sweep / "figures").exists()
 

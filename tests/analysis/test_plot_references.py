@@ -217,6 +217,17 @@ def test_learning_curve_draws_its_own_references(make_run, figures):
     assert {"train", "eval (no noise)", "zero action"} <= legend
 
 
+def test_learning_curve_and_sweep_figures_share_axis_labels(make_run, figures, tmp_path):
+    run_dir = make_run("pde_model", 4, "ddpg_ad", 0, [-0.5, -0.4], evals={2: -0.3})
+    plot_run(run_dir)
+    plot_sweep(tmp_path, out_dir=tmp_path / "out")
+    run_ax, train_ax, eval_ax = (fig.axes[0] for fig in figures)
+    assert run_ax.get_ylabel() == "Mean reward per step"  # the metrics are per env step
+    assert train_ax.get_ylabel() == "Mean reward per step\n(training episodes)"
+    assert eval_ax.get_ylabel() == "Mean reward per step\n(deterministic evaluation)"
+    assert {ax.get_xlabel() for ax in (run_ax, train_ax, eval_ax)} == {"Number of Episodes"}
+
+
 def test_learning_curve_without_references_has_no_lines(make_run, figures):
     run_dir = make_run("pde_model", 4, "ddpg_ad", 0, [-0.5, -0.4])
     plot_run(run_dir)

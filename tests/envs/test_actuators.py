@@ -10,11 +10,11 @@ from pdrl.envs.actuators import (
     GaussianAdapter,
     Layout,
     PartitionAdapter,
-    cell_centres,
     grid_layout,
     layout_for,
     make_adapter,
     most_square_factorisation,
+    pixel_centres,
     voronoi_layout,
 )
 
@@ -66,7 +66,7 @@ def test_pde_model_layouts_one_cell_per_actuator(k):
     d = PDE_MODEL_DIMS[k]
     layout = layout_for(k, (d, d))
     assert torch.equal(layout.labels.flatten(), torch.arange(k))
-    torch.testing.assert_close(layout.centres.view(d, d, 2), cell_centres((d, d)).float())
+    torch.testing.assert_close(layout.centres.view(d, d, 2), pixel_centres((d, d)).float())
 
 
 @pytest.mark.parametrize("k", [1, 6, 12, 30, 49, 64, 120, 500])
@@ -115,7 +115,7 @@ def test_gaussian_adapter_shape_and_normalisation():
     torch.testing.assert_close(field, torch.full((3, 50, 50), -0.3))
     # the raw eq. 3 weights: w_i(z) = exp(-|z - c_i|^2 / (2 sigma^2))
     raw = GaussianAdapter(layout, sigma=0.1, normalize=False)
-    z = cell_centres((50, 50)).reshape(-1, 2)
+    z = pixel_centres((50, 50)).reshape(-1, 2)
     d2 = ((z[None] - layout.centres.double()[:, None]) ** 2).sum(-1)
     torch.testing.assert_close(raw.weight, torch.exp(-d2 / 0.02).float())
     # tiny sigma far from every centre still normalises (softmax, no 0/0)
@@ -137,7 +137,7 @@ def test_voronoi_layout_nearest_centre():
     centres = torch.tensor([[0.2, 0.2], [0.8, 0.3], [0.5, 0.9]])
     layout = voronoi_layout(centres, (40, 40))
     assert layout.k == 3 and torch.equal(layout.centres, centres)
-    z = cell_centres((40, 40))
+    z = pixel_centres((40, 40))
     d = ((z[..., None, :] - centres.double()) ** 2).sum(-1)  # (H, W, k)
     chosen = d.gather(-1, layout.labels[..., None]).squeeze(-1)
     assert (chosen <= d.min(-1).values).all()
@@ -151,15 +151,15 @@ def test_bad_layouts_raise():
         voronoi_layout(torch.tensor([[1.5, 0.5]]), (10, 10))
     with pytest.raises(ValueError, match="unsupported action_dim=53"):
         layout_for(53, (50, 50))  # prime: 1 x 53 columns on 50 cells
-    with pytest.raises(ValueError, match="action_dim must be a positive int"):
+    with pytest.raises(ValueError, match=r"^action_dim=0 is invalid: must be an integer >= 1$"):
         layout_for(0, (50, 50))
     with pytest.raises(ValueError, match="does not fit"):
         grid_layout(7, 7, (6, 6))
     with pytest.raises(ValueError, match="empty region"):
         Layout(centres=torch.rand(3, 2), labels=torch.zeros(4, 4, dtype=torch.long))
-    with pytest.raises(ValueError, match="adapter must be one of"):
+    with pytest.raises(ValueError, match=r"^adapter='spline' is invalid: allowed values are"):
         make_adapter("spline", layout_for(4, (4, 4)))
-    with pytest.raises(ValueError, match="sigma"):
+    with pytest.raises(ValueError, match=r"^sigma=0\.0 is invalid: must be a finite number > 0$"):
         GaussianAdapter(layout_for(4, (4, 4)), sigma=0.0)
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 4\)"):
         PartitionAdapter(layout_for(4, (4, 4)))(torch.zeros(2, 5))

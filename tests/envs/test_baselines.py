@@ -60,7 +60,7 @@ def test_controllers_respect_bounds():
     assert u.min() == -0.5 and u.max() <= 0.0
     assert (max_cooling(env)(td)["action"] == -0.5).all()
     assert (zero_action(env)(td)["action"] == 0).all()
-    with pytest.raises(ValueError, match="gain"):
+    with pytest.raises(ValueError, match=r"^gain=-1\.0 is invalid: must be a finite number >= 0$"):
         ProportionalController(env, gain=-1.0)
 
 
@@ -88,7 +88,9 @@ def test_episode_period_repeats_the_episodes():
     assert not torch.equal(field[0], field[1])
     single = make_env("pde_model", 9, num_envs=2, seed=4).reset()["observation"]
     assert torch.equal(field[:2], single)
-    with pytest.raises(ValueError, match="period must be in"):
+    with pytest.raises(
+        ValueError, match=r"^period=7 is invalid: must be an integer >= 1 and <= 6$"
+    ):
         env.set_episode_period(7)
 
 

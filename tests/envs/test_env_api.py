@@ -1,5 +1,6 @@
 """TorchRL contract of both envs: specs, partial resets, seeding, batching, layouts, bad input."""
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -9,8 +10,19 @@ from env_helpers import SMALL, random_actions, run
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from pdrl.envs import ENV_NAMES, HeatInvaderEnv, PDEModelEnv, env_constants, make_env
+from pdrl.envs import (
+    ENV_NAMES,
+    ENVS,
+    HeatInvaderEnv,
+    HeatInvaderParams,
+    PDEModelEnv,
+    PDEModelParams,
+    env_constants,
+    make_env,
+    make_params,
+)
 from pdrl.envs.actuators import layout_for, voronoi_layout
+from pdrl.validation import InvalidValue
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
@@ -175,11 +187,11 @@ def test_bad_inputs_raise():
         make_env("heat_invader", 53)
     with pytest.raises(TypeError, match=r"unknown constant\(s\) \['alpha'\].*diffusivity"):
         make_env("pde_model", 36, alpha=0.1)
-    with pytest.raises(ValueError, match="dt must be > 0, got -1"):
+    with pytest.raises(ValueError, match=r"^dt=-1 is invalid: must be a finite number > 0$"):
         make_env("heat_invader", 25, dt=-1)
-    with pytest.raises(ValueError, match="num_envs must be an int >= 1"):
+    with pytest.raises(ValueError, match=r"^num_envs=0 is invalid: must be an integer >= 1$"):
         make_env("heat_invader", 25, num_envs=0)
-    with pytest.raises(ValueError, match="adapter must be one of"):
+    with pytest.raises(ValueError, match=r"^adapter='spline' is invalid: allowed values are"):
         make_env("heat_invader", 25, adapter="spline")
     env = make_env("heat_invader", 25, num_envs=2, seed=0)
     env.reset()
@@ -193,13 +205,15 @@ def test_bad_inputs_raise():
 def test_bad_solver_and_adapter_choices_raise(name, k):
     """The env names its own keys (not the solver's ``method``) and lists what is allowed."""
     with pytest.raises(
-        ValueError, match=r"solver_method must be one of \('exponential', 'euler'\), got 'rk4'"
+        ValueError,
+        match=r"^solver_method='rk4' is invalid: allowed values are \['exponential', 'euler'\]$",
     ):
         make_env(name, k, solver_method="rk4")
-    with pytest.raises(ValueError, match=r"solver_method must be one of .*, got None"):
+    with pytest.raises(ValueError, match=r"^solver_method=None is invalid: allowed values are"):
         make_env(name, k, solver_method=None)
     with pytest.raises(
-        ValueError, match=r"adapter must be one of \('partition', 'gaussian'\), got 'spline'"
+        ValueError,
+        match=r"^adapter='spline' is invalid: allowed values are \['partition', 'gaussian'\]$",
     ):
         make_env(name, k, adapter="spline")
 
@@ -241,7 +255,7 @@ def test_hydra_config_builds_the_env(name, k):
     """conf/env/<name>.yaml = name + every constant; the train code calls make_env with it."""
     cfg = yaml.safe_load((Path(__file__).parents[2] / f"conf/env/{name}.yaml").read_text())
     assert cfg.pop("name") == name
-    assert set(cfg) == set(env_constants(name)) - {"layout", "first_env_index"}
+    assert set(cfg) == set(env_constants(name))
     env = make_env(name, k, num_envs=2, seed=0, **cfg)
     defaults = make_env(name, k, num_envs=2, seed=0)  # the yaml restates the defaults
     assert (run(env, random_actions(env, 3)) == run(defaults, random_actions(env, 3))).all()
@@ -254,3 +268,44 @@ def test_an_unavailable_device_through_the_library_api_names_itself(device):
     """make_env checks the device as the CLI does (before: torch's raw assertion)."""
     with pytest.raises(ValueError, match=rf"device={device!r} is invalid"):
         make_env("pde_model", 36, device=device)
+
+
+@pytest.mark.parametrize(("name", "k"), SMALL)
+def test_params_object_is_the_env_constants(name, k):
+    """make_env(**constants) builds the env's frozen Params; the class takes it directly."""
+    cls = ENVS[name]
+    assert env_constants(name) == tuple(f.name for f in dataclasses.fields(cls.Params))
+    params = make_params(name, horizon=4, dt=1)
+    assert type(params) is cls.Params and params.horizon == 4
+    assert params.dt == 1.0 and isinstance(params.dt, float)  # checked numbers become floats
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        params.dt = 2.0
+    direct = cls(k, 2, seed=3, params=params)
+    assert direct.params is params and direct.horizon == 4
+    actions = random_actions(direct, 6)
+    assert (
+        run(direct, actions) == run(make_env(name, k, 2, seed=3, horizon=4, dt=1), actions)
+    ).all()
+    assert cls(k).params == cls.Params()  # no params: the defaults
+    other = HeatInvaderParams() if name == "pde_model" else PDEModelParams()
+    with pytest.raises(TypeError, match=f"params must be a {cls.Params.__name__}"):
+        cls(k, params=other)
+
+
+def test_params_check_their_fields_naming_key_value_and_range():
+    cases = [
+        (lambda: PDEModelParams(bump_margin=0.5), "bump_margin=0.5", ">= 0 and < 0.5"),
+        (lambda: PDEModelParams(grid_size=0), "grid_size=0", "an integer >= 1"),
+        (lambda: HeatInvaderParams(grid_size=None), "grid_size=None", "an integer >= 1"),
+        (lambda: HeatInvaderParams(adapter_sigma=0.0), "adapter_sigma=0.0", "> 0"),
+        (lambda: HeatInvaderParams(min_invaders=3), "min_invaders=3", "max_invaders=2 must be >="),
+        (lambda: PDEModelParams(bump_width_min=0.3), "bump_width_min=0.3", "bump_width_max=0.2"),
+    ]
+    for build, named, allowed in cases:
+        with pytest.raises(InvalidValue) as info:
+            build()
+        assert str(info.value).startswith(f"{named} is invalid: ") and allowed in str(info.value)
+    assert PDEModelParams(grid_size=None).grid_side(36) == 6  # the d x d grid of k = d^2
+    assert PDEModelParams(grid_size=8).grid_side(16) == 8
+    with pytest.raises(InvalidValue, match=r"^action_dim=17 is invalid: .*square action_dim d\*d"):
+        PDEModelParams().grid_side(17)

@@ -44,8 +44,8 @@ def test_pde_model_cancelling_the_disturbance_steers_to_zero():
     assert (energies[:, 1:] < energies[:, :-1]).all()
     dx = env.solver.grid.dx  # 1 / 6
     lambda_1 = 2 * (2 / dx**2) * (1 - math.cos(math.pi * dx))  # cell-centred, T = 0 on faces
-    elapsed = (energies.shape[-1] - 1) * env.dt
-    bound = math.exp(-2 * env.diffusivity * lambda_1 * elapsed)
+    elapsed = (energies.shape[-1] - 1) * env.params.dt
+    bound = math.exp(-2 * env.params.diffusivity * lambda_1 * elapsed)
     assert (energies[:, -1] <= energies[:, 0] * bound * (1 + 1e-4)).all()
 
 
@@ -54,11 +54,13 @@ def test_heat_invader_conserves_heat_and_rewards_eq2():
     env = make_env("heat_invader", 100, num_envs=4, seed=8)
     env.reset()
     for u in random_actions(env, 6, seed=1):
-        centres, amplitudes = env.invaders(time_offset=0.5 * env.dt)
-        heat = gaussian_bumps(env._x, env._y, centres, amplitudes, env.invader_width)
+        centres, amplitudes = env.invaders(time_offset=0.5 * env.params.dt)
+        heat = gaussian_bumps(env._x, env._y, centres, amplitudes, env.params.invader_width)
         before = env.field.double().mean((-2, -1))
         out = _step(env, u)
-        gained = env.dt * (heat.double().mean((-2, -1)) + env.adapter(u).double().mean((-2, -1)))
+        gained = env.params.dt * (
+            heat.double().mean((-2, -1)) + env.adapter(u).double().mean((-2, -1))
+        )
         torch.testing.assert_close(
             env.field.double().mean((-2, -1)) - before, gained, atol=2e-6, rtol=1e-5
         )

@@ -46,7 +46,9 @@ def test_colour_limit_fits_the_field_and_shows_the_threshold():
     keeps the comfort band |T| <= T* inside the middle half of the colour bar."""
     env = make_env("heat_invader", 25, num_envs=1, seed=0)
     env.reset()
-    assert colour_limit(env, env.field.numpy()) == 2 * env.comfort_threshold  # T = 0: the floor
+    assert (
+        colour_limit(env, env.field.numpy()) == 2 * env.params.comfort_threshold
+    )  # T = 0: the floor
     with torch.no_grad():
         for _ in range(40):  # no cooling: the invaders heat the room well above 1
             env.step(TensorDict({"action": torch.zeros(1, 25)}, batch_size=[1]))

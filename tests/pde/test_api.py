@@ -1,5 +1,9 @@
 """The public pdrl.pde API: shapes, dtypes, devices and buffers (the contract the envs rely on)."""
 
+import ast
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -67,3 +71,22 @@ def test_check_finite_names_field() -> None:
     x[1, 2] = float("nan")
     with pytest.raises(FloatingPointError, match=r"my_field .*\(1, 2\)"):
         check_finite(x, "my_field")
+
+
+def test_pde_imports_only_torch_and_the_validation_leaf() -> None:
+    """The layering rule: pdrl.pde depends on torch, the standard library, itself and
+    pdrl.validation only (never on the envs, the agents or the training code)."""
+    allowed = {"torch", "pdrl.pde", "pdrl.validation", "__future__"}
+    for path in (Path(__file__).parents[2] / "pdrl" / "pde").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            for name in names:
+                ok = name.split(".")[0] in sys.stdlib_module_names or any(
+                    name == a or name.startswith(a + ".") for a in allowed
+                )
+                assert ok, f"{path.name} imports {name}"

@@ -183,4 +183,4 @@ def status(run_dir: Path) -> dict[str, Any]:
 
 
 def checkpoint_episode(path: Path) -> int:
-    return int(torch.load(path, map_location="cpu", weights_only=True)["episode"])
+    return int(torch.load(path, map_location="cpu", weights_only=True)["progress"]["episode"])

@@ -68,7 +68,8 @@ BAD = [
     Bad(("train.checkpoint_every=0",), "train.checkpoint_every", "0", r">= 1"),
     Bad(("train.progress=maybe",), "train.progress", "'maybe'", r"true or false"),
     # ---- algorithm hyper-parameters
-    Bad(("algo=td3",), "algo", "td3", r"ddpg\s+ddpg_ad\s+ddpg_sep"),  # Hydra: unknown group option
+    # Hydra: an unknown group option (the available ones are listed)
+    Bad(("algo=sac",), "algo", "sac", r"ddpg\s+ddpg_ad\s+ddpg_sep\s+td3\s+td3_ad"),
     Bad(("algo.batch_size=0",), "algo.batch_size", "0", r">= 1"),
     Bad(("algo.buffer_size=8",), "algo.buffer_size", "8", r">= 16"),  # smaller than a batch
     Bad(("algo.actor_lr=-0.001",), "algo.actor_lr", "-0.001", r"finite number > 0"),
@@ -102,7 +103,7 @@ BAD = [
     Bad(("env.horizon=0",), "horizon", "0", r">= 1"),
     Bad(("env.grid_size=0",), "grid_size", "0", r">= 1"),
     Bad(("env.action_cost=-1",), "action_cost", "-1", r">= 0"),
-    Bad(("env.bump_margin=0.5",), "bump_margin", "0.5", r"\[0, 0.5\)"),
+    Bad(("env.bump_margin=0.5",), "bump_margin", "0.5", r">= 0 and < 0.5"),
     Bad(("env.adapter=spline",), "adapter", "'spline'", r"'partition', 'gaussian'"),
     # the user typed env.solver_method: "method must be one of" names the solver's argument
     Bad(("env.solver_method=rk4",), "solver_method", "'rk4'", r"'exponential', 'euler'"),
@@ -113,7 +114,7 @@ BAD = [
     # run (millions of sub-steps per step); the solver must state and enforce a limit
     Bad(("env.solver_method=euler", "env.dt=1e6"), "dt", "1000000.0", r"sub-?steps"),
     # ---- unknown keys
-    Bad(("+train.episode=5",), "train.episode", "unknown", r"conf/config.yaml"),
+    Bad(("+train.episode=5",), "train.episode", "unknown", r"python -m pdrl.config"),
     Bad(("+env.speed=2",), "speed", "unknown", r"allowed: \(.*'diffusivity'"),
     # Hydra refuses an override of a key that is not in the config, before pdrl runs
     Bad(("train.episode=5",), "train.episode", "=5", r"To append to your config use \+"),

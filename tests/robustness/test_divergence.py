@@ -15,7 +15,7 @@ import torch
 from robust_run import EPISODES, Child, cli, curve, metrics_rows, status, train_in_process
 
 import pdrl.train.trainer as trainer_module
-from pdrl.train.components import PopulationUpdater
+from pdrl.train.learners.base import Learner
 
 HORIZON = 10  # env.horizon of the tiny runs
 UPDATES_PER_EPISODE = 10  # updates_per_step (1.0) x horizon
@@ -37,8 +37,8 @@ def poison_field(pop) -> None:
 
 
 def poison_after_episode_2(params_of):
-    """Wrap ``PopulationUpdater.update``: after episode 2, fill ``params_of(pop)`` with NaN."""
-    real_update = PopulationUpdater.update
+    """Wrap ``Learner.update``: after episode 2, fill ``params_of(pop)`` with NaN."""
+    real_update = Learner.update
 
     def update(self, n, episode):
         out = real_update(self, n, episode)
@@ -77,7 +77,7 @@ def test_injected_nan_fails_the_run_naming_what_and_where(what, baseline, tmp_pa
 
         monkeypatch.setattr(trainer_module, "build_population", build)
     else:
-        monkeypatch.setattr(PopulationUpdater, "update", update)
+        monkeypatch.setattr(Learner, "update", update)
     run = tmp_path / "run"
     result = train_in_process(run)
     assert result.state == "failed", result

@@ -36,8 +36,8 @@ from pdrl.envs.actuators import (
     GaussianAdapter,
     Layout,
     PartitionAdapter,
-    cell_centres,
     grid_layout,
+    pixel_centres,
     voronoi_layout,
 )
 from pdrl.pde import ConvectionDiffusionSolver, Grid, circulation_velocity
@@ -100,7 +100,7 @@ def layouts(draw, max_side: int = 16) -> Layout:
     w = draw(st.integers(1, max_side), label="W")
     cells = st.integers(0, h * w - 1)
     picks = draw(st.lists(cells, min_size=1, max_size=12, unique=True), label="centre cells")
-    return voronoi_layout(cell_centres((h, w)).reshape(-1, 2)[picks], (h, w))
+    return voronoi_layout(pixel_centres((h, w)).reshape(-1, 2)[picks], (h, w))
 
 
 batch_shapes = st.lists(st.integers(1, 3), min_size=0, max_size=2).map(tuple)
@@ -172,7 +172,7 @@ def test_grid_layout_puts_every_cell_in_the_rectangle_holding_its_centre(case):
     expected = torch.stack([(c.flatten() + 0.5) / cols, (r.flatten() + 0.5) / rows], dim=-1)
     torch.testing.assert_close(layout.centres, expected.float())
     if h % rows == 0 and w % cols == 0:
-        z = cell_centres((h, w)).reshape(-1, 2)
+        z = pixel_centres((h, w)).reshape(-1, 2)
         centroid = (weight.double() @ z) / weight.double().sum(1, keepdim=True)
         torch.testing.assert_close(layout.centres.double(), centroid, rtol=0, atol=1e-6)
 
@@ -181,7 +181,7 @@ def test_grid_layout_puts_every_cell_in_the_rectangle_holding_its_centre(case):
 @given(voronoi_inputs())
 def test_voronoi_layout_assigns_every_cell_to_its_nearest_centre(case):
     centres, h, w = case
-    z = cell_centres((h, w)).reshape(-1, 2)
+    z = pixel_centres((h, w)).reshape(-1, 2)
     dist = torch.cdist(z, centres)  # (H*W, k), computed independently of the builder
     nearest = dist.min(dim=-1, keepdim=True).values
     # a centre that is nobody's strict first choice under the lowest-index tie rule owns no cell

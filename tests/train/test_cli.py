@@ -89,7 +89,7 @@ def test_sigterm_writes_a_final_checkpoint_and_exits_143(reference, tmp_path):
     import torch
 
     ckpt = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
-    assert ckpt["episode"] == status["episode"] == len(read_metrics(tmp_path))
+    assert ckpt["progress"]["episode"] == status["episode"] == len(read_metrics(tmp_path))
     done = _run(tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     assert curve(tmp_path) == curve(reference)
@@ -101,7 +101,7 @@ def test_sigterm_writes_a_final_checkpoint_and_exits_143(reference, tmp_path):
 def test_bad_config_exits_2_with_the_message_and_no_run_folder_files(tmp_path):
     proc = _run(tmp_path, "algo.actor_lr=-1")
     assert proc.returncode == 2
-    assert "algo.actor_lr=-1.0 is invalid: must be a finite number > 0" in proc.stderr
+    assert "algo.actor_lr=-1 is invalid: must be a finite number > 0" in proc.stderr
     assert not (tmp_path / "metrics.csv").exists()
 
 

@@ -16,12 +16,12 @@ from train_helpers import TINY, compose_config
 from pdrl.config import validate_config
 from pdrl.train.components import (
     REPLAY_KEYS,
-    SAMPLE_CHUNK,
     PopulationPolicy,
     PopulationReplay,
-    PopulationUpdater,
     build_population,
+    make_learner,
 )
+from pdrl.train.learners.base import SAMPLE_CHUNK
 from pdrl.train.rundir import METRICS_HEADER, RunFolder, atomic_write_bytes
 
 
@@ -55,8 +55,8 @@ def test_population_losses_equal_torchrl_ddpg_loss():
     """The written-out update is DDPGLoss with TD(0): same critic and actor losses, and the
     same gradients, on the same batch with the same networks."""
     spec, pop = _filled("algo=ddpg_ad", "population=2", "algo.reward_scale=3.0")
-    upd = PopulationUpdater(pop)
-    batch = next(upd._samples(1))
+    upd = make_learner(spec, pop)
+    batch = next(upd.samples(1))
     i = 1
     loss = DDPGLoss(pop.actors[i], pop.critics[i], delay_actor=True, delay_value=True)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=spec.algo.gamma)
@@ -78,7 +78,7 @@ def test_population_losses_equal_torchrl_ddpg_loss():
         [n],
     )
     expected = loss(td)
-    value, actor = upd._losses(i, batch)
+    value, actor = upd._member_losses(i, batch)
     torch.testing.assert_close(value, expected["loss_value"])
     torch.testing.assert_close(actor, expected["loss_actor"])
     params = [*pop.actors[i].parameters(), *pop.critics[i].parameters()]
@@ -91,12 +91,12 @@ def test_population_losses_equal_torchrl_ddpg_loss():
 def test_chunked_replay_sampling_gives_per_member_minibatches():
     spec, pop = _filled("algo=ddpg", "population=3")
     n = SAMPLE_CHUNK + 3  # one full chunk and a partial one
-    batches = list(PopulationUpdater(pop)._samples(n))
+    batches = list(make_learner(spec, pop).samples(n))
     assert len(batches) == n
     b = spec.algo.batch_size
     assert all(x["action"].shape == (3, b, spec.action_dim) for x in batches)
     assert all(x[("next", "reward")].shape == (3, b, 1) for x in batches)
-    critic, actor = PopulationUpdater(pop).update(2, episode=1)
+    critic, actor = make_learner(spec, pop).update(2, episode=1)
     assert len(critic) == len(actor) == 3 and all(math.isfinite(c) for c in critic)
 
 

@@ -13,7 +13,7 @@ import torch
 from train_helpers import read_metrics, train
 
 import pdrl.train.loggers as loggers_mod
-from pdrl.train.components import PopulationUpdater
+from pdrl.train.learners.base import Learner
 from pdrl.train.rundir import RunFolder
 
 
@@ -31,7 +31,7 @@ def _assert_failed(run_dir, result, message, rows):
 
 
 def test_nan_actor_weights_stop_at_the_first_bad_action(tmp_path, monkeypatch):
-    original = PopulationUpdater.update
+    original = Learner.update
 
     def update(self, n, episode):
         out = original(self, n, episode)
@@ -40,7 +40,7 @@ def test_nan_actor_weights_stop_at_the_first_bad_action(tmp_path, monkeypatch):
                 next(self.pop.actors[0].parameters()).fill_(float("nan"))
         return out
 
-    monkeypatch.setattr(PopulationUpdater, "update", update)
+    monkeypatch.setattr(Learner, "update", update)
     result = train(tmp_path)
     _assert_failed(tmp_path, result, "non-finite action at episode 4, step 1", rows=3)
 
@@ -96,7 +96,7 @@ def test_nan_reward_is_caught_before_it_reaches_the_replay(tmp_path, monkeypatch
 
 @pytest.mark.filterwarnings("error::UserWarning")  # e.g. float() of a loss requiring grad
 def test_nan_loss_names_the_loss_episode_and_update(tmp_path, monkeypatch):
-    original = PopulationUpdater._samples
+    original = Learner.samples
 
     def poisoned(self, n):
         for batch in original(self, n):
@@ -105,7 +105,7 @@ def test_nan_loss_names_the_loss_episode_and_update(tmp_path, monkeypatch):
                 batch["next", "reward"] = torch.full_like(batch["next", "reward"], float("nan"))
             yield batch
 
-    monkeypatch.setattr(PopulationUpdater, "_samples", poisoned)
+    monkeypatch.setattr(Learner, "samples", poisoned)
     result = train(tmp_path)
     _assert_failed(tmp_path, result, "non-finite critic loss at episode 3, update 14", rows=2)
 

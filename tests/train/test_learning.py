@@ -17,8 +17,8 @@ from pdrl.train import Trainer
 from pdrl.train.components import (
     REPLAY_KEYS,
     PopulationPolicy,
-    PopulationUpdater,
     build_population,
+    make_learner,
 )
 from pdrl.train.evaluate import evaluate
 
@@ -31,14 +31,14 @@ def test_critic_loss_falls_on_a_fixed_replay_batch(algo):
         rollout = pop.env.rollout(spec.horizon, PopulationPolicy(pop), break_when_any_done=False)
     flat = rollout.select(*REPLAY_KEYS).reshape(1, -1)
     pop.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
-    updater = PopulationUpdater(pop)
-    batch = next(updater._samples(1))
+    learner = make_learner(spec, pop)
+    batch = next(learner.samples(1))
     losses = []
     for _ in range(150):
-        loss, _ = updater._losses(0, batch)
-        pop.critic_optim.zero_grad()
+        loss = learner.losses(batch, with_actor=False)[0][0]
+        learner.critic_optim.zero_grad()
         loss.backward()
-        pop.critic_optim.step()
+        learner.critic_optim.step()
         losses.append(float(loss.detach()))
     assert losses[-1] < 0.1 * losses[0]
     assert all(b <= 1.5 * a for a, b in zip(losses[::10], losses[10::10], strict=False))

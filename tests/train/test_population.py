@@ -17,7 +17,7 @@ import pdrl.train.trainer as trainer_mod
 from pdrl.analysis.runs import load_sweep, sweep_grid
 from pdrl.config import ConfigError, validate_config
 from pdrl.train import Trainer
-from pdrl.train.components import PopulationUpdater
+from pdrl.train.learners.base import Learner
 
 EPISODES = 5
 
@@ -71,7 +71,7 @@ def test_a_shifted_population_shares_its_members(population, tmp_path):
 
 
 def test_a_failing_member_leaves_the_others_unchanged(tmp_path, monkeypatch):
-    real_update = PopulationUpdater.update
+    real_update = Learner.update
 
     def update(self, n, episode):
         out = real_update(self, n, episode)
@@ -80,7 +80,7 @@ def test_a_failing_member_leaves_the_others_unchanged(tmp_path, monkeypatch):
                 next(self.pop.actors[0].parameters()).fill_(math.nan)
         return out
 
-    monkeypatch.setattr(PopulationUpdater, "update", update)
+    monkeypatch.setattr(Learner, "update", update)
     result = train(
         tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}", "train.eval_every=0"
     )
@@ -91,7 +91,7 @@ def test_a_failing_member_leaves_the_others_unchanged(tmp_path, monkeypatch):
     assert "non-finite action at episode 3, step 1" in failed["message"]
     assert not (tmp_path / "seed0" / "actor.pt").exists()
     clean = tmp_path / "clean"
-    monkeypatch.setattr(PopulationUpdater, "update", real_update)
+    monkeypatch.setattr(Learner, "update", real_update)
     train(clean, "population=3", "seed=0", f"train.episodes={EPISODES}", "train.eval_every=0")
     assert curve(tmp_path / "seed0") == curve(clean / "seed0")[:2]
     for s in (1, 2):  # the other members never noticed
@@ -115,7 +115,7 @@ def test_killed_population_resumes_to_the_uninterrupted_curves(
     writes = {"n": 0}
 
     def save(folder, state):
-        if state["episode"] == 3:
+        if state["progress"]["episode"] == 3:
             writes["n"] += 1
             if lagging and writes["n"] == 2:
                 raise Kill
@@ -126,10 +126,10 @@ def test_killed_population_resumes_to_the_uninterrupted_curves(
     monkeypatch.setattr(trainer_mod, "save_checkpoint", save)
     with pytest.raises(Kill):
         train(tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}")
-    newest = [
-        torch.load(tmp_path / f"seed{s}" / "checkpoint.pt", weights_only=True)["episode"]
-        for s in range(3)
+    states = [
+        torch.load(tmp_path / f"seed{s}" / "checkpoint.pt", weights_only=True) for s in range(3)
     ]
+    newest = [state["progress"]["episode"] for state in states]
     assert newest == ([3, 2, 2] if lagging else [3, 3, 3])
     monkeypatch.setattr(trainer_mod, "save_checkpoint", original)
     result = train(tmp_path, "population=3", "seed=0", f"train.episodes={EPISODES}")
@@ -178,7 +178,7 @@ def test_vmap_batching_trains_the_same_members_and_resumes(population, tmp_path,
 
     def save(folder, state):
         original(folder, state)
-        if state["episode"] == 3:
+        if state["progress"]["episode"] == 3:
             raise Kill
 
     overrides = ("population=3", "seed=0", f"train.episodes={EPISODES}")

@@ -53,10 +53,10 @@ def _kill_checkpoint_at(episode: int, *, before: bool):
     original = trainer_mod.save_checkpoint
 
     def save(folder, state):
-        if state["episode"] == episode and before:
+        if state["progress"]["episode"] == episode and before:
             raise Kill
         original(folder, state)
-        if state["episode"] == episode:
+        if state["progress"]["episode"] == episode:
             raise Kill
 
     return save
@@ -66,7 +66,7 @@ def _kill_mid_write(episode: int):
     original = ckpt_mod.atomic_torch_save
 
     def write(obj, path):
-        if path.name.startswith("checkpoint") and obj["episode"] == episode:
+        if path.name.startswith("checkpoint") and obj["progress"]["episode"] == episode:
             tmp = path.with_name(path.name + ".tmp")
             tmp.write_bytes(b"PK\x03\x04 torn checkpoint")  # half-written temp file
             raise Kill
@@ -79,7 +79,7 @@ def _kill_between_renames(episode: int):
     original = ckpt_mod.save_checkpoint
 
     def save(folder, state):
-        if state["episode"] != episode:
+        if state["progress"]["episode"] != episode:
             return original(folder, state)
         ckpt_mod.atomic_torch_save(state, folder.checkpoint.with_name("checkpoint.pt.new"))
         folder.checkpoint.replace(folder.checkpoint_prev)  # killed before the second rename

@@ -67,7 +67,7 @@ def _kill_at_checkpoint(episode):
 
     def save(folder, state):
         original(folder, state)
-        if state["episode"] == episode:
+        if state["progress"]["episode"] == episode:
             raise Kill
 
     return save

@@ -17,15 +17,18 @@ def make(**overrides: object) -> ConvectionDiffusionSolver:
 @pytest.mark.parametrize(
     ("overrides", "pattern"),
     [
-        ({"dt": 0.0}, r"dt must be a finite number > 0, got 0\.0"),
-        ({"dt": -0.1}, r"dt must be a finite number > 0, got -0\.1"),
-        ({"dt": float("nan")}, r"dt must be a finite number > 0, got nan"),
-        ({"diffusivity": 0}, r"diffusivity must be a finite number > 0, got 0"),
-        ({"diffusivity": -1.0}, r"diffusivity must be a finite number > 0, got -1\.0"),
-        ({"bc": "periodic"}, r"bc must be one of \('dirichlet', 'neumann'\), got 'periodic'"),
-        ({"method": "rk4"}, r"method must be one of \('exponential', 'euler'\), got 'rk4'"),
-        ({"dtype": torch.float16}, r"dtype must be one of .*float32.*float64.*float16"),
-        ({"cfl_safety": 1.5}, r"cfl_safety must be in \(0, 1\], got 1\.5"),
+        ({"dt": 0.0}, r"^dt=0\.0 is invalid: must be a finite number > 0$"),
+        ({"dt": -0.1}, r"^dt=-0\.1 is invalid: must be a finite number > 0$"),
+        ({"dt": float("nan")}, r"^dt=nan is invalid: must be a finite number > 0$"),
+        ({"diffusivity": 0}, r"^diffusivity=0 is invalid: must be a finite number > 0$"),
+        ({"diffusivity": -1.0}, r"^diffusivity=-1\.0 is invalid: must be a finite number > 0$"),
+        ({"bc": "periodic"}, r"^bc='periodic' is invalid: allowed values are \['dirichlet', 'neum"),
+        ({"method": "rk4"}, r"^method='rk4' is invalid: allowed values are \['exponential', 'eu"),
+        ({"dtype": torch.float16}, r"^dtype=torch\.float16 is invalid: allowed .*float32.*float64"),
+        (
+            {"cfl_safety": 1.5},
+            r"^cfl_safety=1\.5 is invalid: must be a finite number > 0 and <= 1$",
+        ),
         ({"velocity": circulation_velocity(Grid(8, 7), 0.5)}, r"velocity .*\(7, 8\).*\(6, 8\)"),
     ],
 )
@@ -35,11 +38,11 @@ def test_bad_constructor_arguments(overrides: dict, pattern: str) -> None:
 
 
 def test_bad_grid_and_velocity() -> None:
-    with pytest.raises(ValueError, match=r"nx must be an int >= 1, got 0"):
+    with pytest.raises(ValueError, match=r"^nx=0 is invalid: must be an integer >= 1$"):
         Grid(0, 5)
-    with pytest.raises(ValueError, match=r"lx must be a finite number > 0, got -1"):
+    with pytest.raises(ValueError, match=r"^lx=-1 is invalid: must be a finite number > 0$"):
         Grid(4, 4, lx=-1)
-    with pytest.raises(ValueError, match=r"peak_speed must be a finite number > 0, got 0"):
+    with pytest.raises(ValueError, match=r"^peak_speed=0 is invalid: must be a finite number > 0$"):
         circulation_velocity(GRID, 0)
     with pytest.raises(ValueError, match=r"u \(\.\.\., H, W\+1\) and v \(\.\.\., H\+1, W\)"):
         FaceVelocity(torch.zeros(6, 8), torch.zeros(7, 8))
@@ -112,5 +115,7 @@ def test_max_substeps_argument() -> None:
     # exact diffusion needs no sub-steps, whatever dt
     assert make(dt=1e6, max_substeps=1).substeps == 1
     for bad in (0, 2.5, True, "10"):
-        with pytest.raises(ValueError, match=r"max_substeps must be an int >= 1, got"):
+        with pytest.raises(
+            ValueError, match=r"^max_substeps=.* is invalid: must be an integer >= 1"
+        ):
             make(max_substeps=bad)
