@@ -34,8 +34,8 @@ from stable_baselines3.common.noise import NormalActionNoise
 from tensordict.nn import TensorDictModule
 
 import pdrl.envs  # noqa: F401 - registers the Gymnasium ids
+from pdrl.baselines import score as evaluate
 from pdrl.train.components import PopulationPolicy
-from pdrl.train.evaluate import evaluate
 
 HORIZON = 50
 

@@ -13,7 +13,7 @@ Each controller is a TorchRL-style policy: ``policy(td) -> td`` writing ``"actio
   episodes (env seed ``seed + TUNING_SEED_OFFSET``), grid-searched in one batched rollout.
 
 :func:`reference_scores` scores zero, best-constant and proportional control on the same
-evaluation episodes as :func:`pdrl.train.evaluate.evaluate` (the numbers a training run is
+evaluation episodes as :func:`score` (the training run's evaluation, the numbers it is
 compared with).
 
 ``python -m pdrl.baselines`` prints the mean reward per step (the paper's y axis) over a fixed
@@ -171,7 +171,7 @@ def reference_scores(
 ) -> dict[str, float]:
     """Mean reward per step of the reference controllers on the evaluation episodes.
 
-    The episodes are those :func:`pdrl.train.evaluate.evaluate` scores for ``seed`` on an env
+    The episodes are those :func:`score` scores for ``seed`` on an env
     of ``num_envs=episodes``: ``env.set_seed(seed)`` then one rollout of ``horizon`` steps.
     Keys: ``"zero"``, ``"best_constant"`` (tuned by :func:`best_constant` on other episodes),
     ``"proportional"`` (default gain) and ``"best_constant_value"`` (the chosen ``u``, action
@@ -215,14 +215,14 @@ def mean_reward_per_step(env: FieldControlEnv, policy) -> Tensor:
 def score(env: FieldControlEnv, policy, seed: int) -> float:
     """Mean reward per step of ``policy`` on the env's ``num_envs`` episodes of ``seed``.
 
-    The episodes :func:`pdrl.train.evaluate.evaluate` scores (``env.set_seed(seed)``, then one
-    episode per env from a fresh reset); uses no global RNG.
+    The episodes a training run evaluates on (``env.set_seed(seed)``, then one episode per env
+    from a fresh reset); uses no global RNG.
     """
     env.set_seed(seed)
     return float(mean_reward_per_step(env, policy).mean())
 
 
-def evaluate(
+def score_baselines(
     name: str, action_dim: int, episodes: int = 16, seed: int = 0, device: str = "cpu", **kw
 ) -> dict[str, Tensor]:
     """Per-episode mean reward per step of every baseline (:data:`BASELINES`, then
@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'env':<13} {'k':>4} " + " ".join(f"{b:>16}" for b in labels))
     for name in args.env:
         for k in args.action_dim or PAPER_ACTION_DIMS[name]:
-            scores = evaluate(name, k, args.episodes, args.seed, args.device)
+            scores = score_baselines(name, k, args.episodes, args.seed, args.device)
             cells = []
             for r in scores.values():
                 se = r.std() / math.sqrt(len(r)) if len(r) > 1 else float("nan")

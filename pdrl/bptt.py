@@ -14,7 +14,7 @@ can spike when the dynamics amplify a perturbation, and clipping keeps single st
 the actor is initialised from torch's RNG seeded with ``seed`` inside ``fork_rng``, so the
 caller's global RNG is untouched. The trained actor is scored by its TRUE reward on the
 evaluation episodes, the same as :func:`pdrl.baselines.reference_scores` and
-:func:`pdrl.train.evaluate.evaluate` use.
+:func:`pdrl.baselines.score` use.
 
 ``python -m pdrl.bptt --env heat_invader --action-dim 100 --iterations 200 --out PATH.json``
 trains, prints the score beside the reference controllers and writes a JSON summary.

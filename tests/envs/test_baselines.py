@@ -10,7 +10,6 @@ from pdrl.baselines import (
     ConstantAction,
     ProportionalController,
     best_constant,
-    evaluate,
     main,
     max_cooling,
     mean_reward_per_step,
@@ -18,15 +17,17 @@ from pdrl.baselines import (
     reference_scores,
     region_means,
     score,
+    score_baselines,
     zero_action,
 )
 from pdrl.envs import make_env
 from pdrl.envs.actuators import layout_for
-from pdrl.train.evaluate import evaluate as train_evaluate
 
 
 def test_heat_invader_ordering():
-    scores = {name: r.mean().item() for name, r in evaluate("heat_invader", 100, 8, 0).items()}
+    scores = {
+        name: r.mean().item() for name, r in score_baselines("heat_invader", 100, 8, 0).items()
+    }
     assert scores["proportional"] > scores["zero"] + 0.05
     assert scores["proportional"] > scores["max_cooling"] + 0.05
     assert scores["zero"] > scores["max_cooling"]  # full cooling overcools the room
@@ -34,7 +35,7 @@ def test_heat_invader_ordering():
 
 
 def test_pde_model_ordering():
-    scores = {name: r.mean().item() for name, r in evaluate("pde_model", 36, 8, 0).items()}
+    scores = {name: r.mean().item() for name, r in score_baselines("pde_model", 36, 8, 0).items()}
     assert scores["proportional"] > 2 * scores["zero"]  # rewards are negative: half the cost
     assert -0.05 < scores["zero"] < -0.005
 
@@ -119,4 +120,6 @@ def test_reference_scores_use_the_evaluation_episodes():
         ("proportional", proportional(env)),
     ):
         assert refs[label] == score(env, policy, 9)
-        assert refs[label] == pytest.approx(train_evaluate(env, policy, 9), rel=1e-6)
+        env.set_seed(9)  # the trainer's evaluation: one rollout of the seeded episodes
+        rollout = env.rollout(env.horizon, policy, break_when_any_done=False)
+        assert refs[label] == pytest.approx(float(rollout.get(("next", "reward")).mean()), rel=1e-6)

@@ -163,3 +163,15 @@ def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path, override, key)
     assert len(errors) == 1 and errors[0].startswith(f"error: {key}")
     imported = {line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines() if "|" in line}
     assert "hydra" in imported and not {"torch", "torchrl", "wandb"} & imported
+
+
+@pytest.mark.parametrize("env", ["pde_model", "heat_invader"])
+@pytest.mark.parametrize("algo", ["td3", "td3_ad"])
+def test_td3_algorithms_train_through_the_cli(algo, env, tmp_path):
+    extra = ("env=heat_invader", "action_dim=25") if env == "heat_invader" else ()
+    done = _run(tmp_path, f"algo={algo}", "train.episodes=3", *extra)
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = read_metrics(tmp_path)
+    assert len(rows) == 3 and rows[-1]["critic_loss"] and rows[-1]["actor_loss"]
+    config = (tmp_path / "config.yaml").read_text()
+    assert f"name: {algo}\n" in config and "policy_delay: 2" in config

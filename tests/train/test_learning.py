@@ -12,6 +12,7 @@ from train_helpers import compose_config
 
 from pdrl.agents.io import load_actor
 from pdrl.baselines import reference_scores
+from pdrl.baselines import score as evaluate
 from pdrl.config import validate_config
 from pdrl.train import Trainer
 from pdrl.train.components import (
@@ -20,7 +21,6 @@ from pdrl.train.components import (
     build_population,
     make_learner,
 )
-from pdrl.train.evaluate import evaluate
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "ddpg_sep", "ddpg_ad"])
