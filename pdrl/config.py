@@ -22,7 +22,7 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from pdrl import validation
-from pdrl.algorithms import Algorithm, algorithm
+from pdrl.algorithms import ALGORITHMS, Algorithm, algorithm
 from pdrl.names import ENV_NAMES
 from pdrl.schema import (
     AlgoConfig,
@@ -238,9 +238,8 @@ def compose_spec(*overrides: str) -> RunSpec:
 
 def schema_table() -> list[tuple[str, str, str]]:
     """``(key, type, doc)`` of every setting: the top level, the groups, then each
-    algorithm's own settings (``algo.*`` of its config dataclass)."""
-    from pdrl.algorithms import ALGORITHMS
-
+    algorithm's own settings (``algo.*`` of its config dataclass). The ``env.*`` constants
+    are the fields of the env's parameters dataclass (:mod:`pdrl.envs`)."""
     rows = describe(TopLevel)
     for key, cls in GROUPS.items():
         rows += describe(cls, f"{key}.")
@@ -256,3 +255,6 @@ def schema_table() -> list[tuple[str, str, str]]:
 if __name__ == "__main__":  # python -m pdrl.config: the schema as a table
     for key, kind, doc in schema_table():
         print(f"{key:32s} {kind:14s} {doc}")
+    print(
+        f"{'env.*':32s} {'':14s} the env's constants: PDEModelParams, HeatInvaderParams (pdrl/envs)"
+    )

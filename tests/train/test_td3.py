@@ -42,20 +42,21 @@ def _flat(module) -> torch.Tensor:
 def test_td3_uses_torchrl_td3_loss_with_twin_critics(algo):
     spec, pop, learner = _filled(f"algo={algo}", "population=2")
     assert isinstance(learner, TD3Learner) and pop.algorithm.critics == 2
-    assert all(isinstance(loss, TD3Loss) for loss in learner.losses_)
+    assert all(isinstance(loss, TD3Loss) for loss in learner.member_losses)
     assert all(len(t) == 1 for t in pop.twins)
     # the two critics of a member start different (each initialised from the member's seed)
     assert not torch.equal(_flat(pop.critics[0]), _flat(pop.twins[0][0]))
     learner.update(3, episode=1)
-    # the member's critic module is the loss's first Q network, trained in place
-    first = learner.losses_[0].qvalue_network_params.flatten_keys(".")
-    for name, p in pop.critics[0].named_parameters():
-        torch.testing.assert_close(p, first.get(name)[0])
+    # the member's critic modules are the loss's Q networks, trained in place
+    stacked = learner.member_losses[0].qvalue_network_params.flatten_keys(".")
+    for j, critic in enumerate([pop.critics[0], pop.twins[0][0]]):
+        for name, p in critic.named_parameters():
+            torch.testing.assert_close(p, stacked.get(name)[j])
 
 
 def test_actor_and_targets_move_only_every_policy_delay_updates():
     spec, pop, learner = _filled("algo=td3", "algo.policy_delay=3")
-    loss = learner.losses_[0]
+    loss = learner.member_losses[0]
     snapshots = []
     for _ in range(4):
         snapshots.append(
@@ -86,7 +87,7 @@ def test_td3_critic_loss_is_torchrls_on_the_member_batch():
     value, _ = learner.losses(batch, with_actor=False)
     pop.generators[1].set_state(state)
     with member_rng(pop.generators[1]):
-        expected, _ = learner.losses_[1].value_loss(TensorDict(td))
+        expected, _ = learner.member_losses[1].value_loss(TensorDict(td))
     torch.testing.assert_close(value[1], expected)
 
 

@@ -9,7 +9,8 @@ its smoothing noise from torch's global RNG; each member's call runs with the gl
 to the member's own generator (:func:`member_rng`), so a member's draws do not depend on the
 others and member ``s`` is the single run ``seed=s``. ``TD3Loss`` owns functional copies of
 one member's networks and cannot run under ``vmap`` over members, so this learner runs
-``member_batching=loop`` only.
+``member_batching=loop`` only. The reported critic loss is TD3Loss's: the sum of the two
+critics' mean squared TD errors.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ class TD3Learner(Learner):
         pop = population
         half_range = float(((pop.high - pop.low) / 2).max())
         self.policy_delay = algo.policy_delay
-        self.losses_ = []
+        self.member_losses = []
         for i in range(pop.size):
             loss = TD3Loss(
                 pop.actors[i],
@@ -71,19 +72,19 @@ class TD3Learner(Learner):
                 loss_function="l2",
             )
             loss.make_value_estimator(ValueEstimators.TD0, gamma=algo.gamma)
-            self._share_first_critic(loss, pop.critics[i])
-            self.losses_.append(loss)
+            self._share_critics(loss, [pop.critics[i], *pop.twins[i]])
+            self.member_losses.append(loss)
         self.actor_optim = adam(
-            [p for loss in self.losses_ for p in _trained(loss.actor_network_params)],
+            [p for loss in self.member_losses for p in _trained(loss.actor_network_params)],
             algo.actor_lr,
             pop.device,
         )
         self.critic_optim = adam(
-            [p for loss in self.losses_ for p in _trained(loss.qvalue_network_params)],
+            [p for loss in self.member_losses for p in _trained(loss.qvalue_network_params)],
             algo.critic_lr,
             pop.device,
         )
-        self.target_updaters = [SoftUpdate(loss, tau=algo.tau) for loss in self.losses_]
+        self.target_updaters = [SoftUpdate(loss, tau=algo.tau) for loss in self.member_losses]
 
     def update_targets(self) -> None:
         """TorchRL's ``SoftUpdate`` of each member's target actor and critics."""
@@ -91,12 +92,14 @@ class TD3Learner(Learner):
             updater.step()
 
     @staticmethod
-    def _share_first_critic(loss: TD3Loss, critic: nn.Module) -> None:
-        """Make ``critic``'s parameters views of the loss's first Q network (the loss stacks
-        copies of its critics), so the member's critic module is the one trained."""
+    def _share_critics(loss: TD3Loss, critics: list[nn.Module]) -> None:
+        """Make each critic module's parameters views of its slice of the loss's stacked Q
+        networks (the loss trains stacked copies), so the member's modules are the trained
+        ones (``critics[0]`` is what the diagnostics read)."""
         stacked = loss.qvalue_network_params.flatten_keys(".")
-        for name, p in critic.named_parameters():
-            p.data = stacked.get(name).data[0]
+        for j, critic in enumerate(critics):
+            for name, p in critic.named_parameters():
+                p.data = stacked.get(name).data[j]
 
     def _member_td(self, i: int, batch: dict) -> TensorDict:
         """Member ``i``'s minibatch as the TensorDict ``TD3Loss`` reads (descriptors added for
@@ -127,7 +130,7 @@ class TD3Learner(Learner):
         pop = self.pop
         zero = torch.zeros((), device=pop.device)
         values, actors = [], []
-        for i, loss in enumerate(self.losses_):
+        for i, loss in enumerate(self.member_losses):
             if not pop.alive[i]:
                 values.append(zero)
                 actors.append(zero)
@@ -139,13 +142,13 @@ class TD3Learner(Learner):
         return torch.stack(values), torch.stack(actors) if with_actor else None
 
     def _actor_params(self, i: int) -> list[nn.Parameter]:
-        return _trained(self.losses_[i].actor_network_params)
+        return _trained(self.member_losses[i].actor_network_params)
 
     def _critic_params(self, i: int) -> list[nn.Parameter]:
-        return _trained(self.losses_[i].qvalue_network_params)
+        return _trained(self.member_losses[i].qvalue_network_params)
 
     def state_dict(self, i: int) -> dict:
-        loss = self.losses_[i]
+        loss = self.member_losses[i]
         return {
             "loss": {k: t.detach().clone() for k, t in loss.state_dict().items()},
             "actor_optim": optim_slice(self.actor_optim, self._actor_params(i), None),
@@ -153,6 +156,6 @@ class TD3Learner(Learner):
         }
 
     def load_state_dict(self, i: int, state: dict) -> None:
-        self.losses_[i].load_state_dict(state["loss"])
+        self.member_losses[i].load_state_dict(state["loss"])
         load_optim_slice(self.actor_optim, self._actor_params(i), None, state["actor_optim"])
         load_optim_slice(self.critic_optim, self._critic_params(i), None, state["critic_optim"])
