@@ -1,4 +1,4 @@
-"""The training pipeline: a seed population (one member = one run) of DDPG agents, resumable."""
+"""The training pipeline: a seed population (one member = one run) of agents, resumable."""
 
 from pdrl.train.trainer import (
     EXIT_FAILED,

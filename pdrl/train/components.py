@@ -1,10 +1,10 @@
-"""The pieces of a run: a seed population of ``N`` DDPG agents trained in lockstep in one process.
+"""The pieces of a run: a seed population of ``N`` agents trained in lockstep in one process.
 
 A single run is a population of one. Member ``i`` (seed ``s_i``) is the same experiment as the
 single run ``seed=s_i``:
 
-- its actor and critic are initialised from torch's global RNG seeded with ``s_i`` just before
-  they are built (:func:`build_population`);
+- its actor and critic(s) are initialised from torch's global RNG seeded with ``s_i`` just
+  before they are built (:func:`make_member`);
 - every later draw of the member (warm-up actions, exploration noise, replay indices) comes
   from its own ``torch.Generator`` (:func:`member_generator`), so no member's draws depend on
   another's;
@@ -14,17 +14,17 @@ single run ``seed=s_i``:
 
 What is batched: the env (one solver call per step for all ``N E`` envs), the evaluation (one
 rollout of ``N x eval_episodes`` envs on the same episodes), replay sampling (one gather of
-``(N, B)`` per-member indices), Adam (one fused step over every member's parameters; Adam is
-elementwise, so it equals ``N`` Adams) and the soft target update (one ``foreach`` lerp over
-the stacked weights). The networks: every member keeps its own modules, whose parameters are
-views of ``(N, *shape)`` stacked tensors (:class:`StackedWeights`), and
-``train.member_batching`` picks how they run. ``loop``: each member's modules, one member
-after the other. ``vmap``: one ``torch.func.vmap`` of ``functional_call`` over the stacked
-weights, so ``N`` small kernels become one larger one (the GPU's choice: there an update is
-bound by kernel launches). On CPU at batch 64 the field critic's update is bound by
-arithmetic, and vmap's batched matmuls and grouped convolutions cost more than ``N`` plain
-calls (``benchmarks/bench_population.py``), so ``auto`` picks ``loop`` there. Both give the
-same numbers up to float round-off.
+``(N, B)`` per-member indices) and, in the learners, Adam (one fused step over every member's
+parameters; Adam is elementwise, so it equals ``N`` Adams). The networks: every member keeps
+its own modules, whose parameters are views of ``(N, *shape)`` stacked tensors
+(:class:`StackedWeights`), and ``train.member_batching`` picks how they run, where the
+algorithm's learner supports both. ``loop``: each member's modules, one member after the
+other. ``vmap``: one ``torch.func.vmap`` of ``functional_call`` over the stacked weights, so
+``N`` small kernels become one larger one (the GPU's choice: there an update is bound by
+kernel launches). On CPU at batch 64 the field critic's update is bound by arithmetic, and
+vmap's batched matmuls and grouped convolutions cost more than ``N`` plain calls
+(``benchmarks/bench_population.py``), so ``auto`` picks ``loop`` there. Both give the same
+numbers up to float round-off.
 
 The learning update belongs to the algorithm (:mod:`pdrl.train.learners`, chosen through the
 registry :mod:`pdrl.algorithms`): it owns the critics' optimiser, the targets and the losses;

@@ -1,5 +1,6 @@
-"""The training loop of Algorithm 1 (DDPG, with or without action descriptors) for a seed
-population, resumable. A single run is a population of one.
+"""The training loop of Algorithm 1 (DDPG, with or without action descriptors; any algorithm
+of the registry :mod:`pdrl.algorithms`) for a seed population, resumable. A single run is a
+population of one.
 
 One iteration = one episode of ``horizon`` steps in each of every member's ``num_envs`` envs
 (one batched rollout), then ``round(updates_per_step * frames)`` gradient updates per member,
@@ -14,10 +15,10 @@ member) see ``N`` ordinary runs.
 
 Reproducibility and resume. Member ``s`` is the experiment ``seed=s`` (see
 :mod:`pdrl.train.components`): training episode ``n`` re-seeds its envs with
-``training_episode_seed(s, n)`` before its reset, its networks are initialised from the global RNG
-seeded with ``s``, and every other draw comes from its own generator, whose state is saved in
-its checkpoint with its networks, target networks, its slice of both Adam states, the noise
-schedule, the counters and the number of replay chunks; the replay itself is journaled per
+``training_episode_seed(s, n)`` before its reset, its networks are initialised from the
+global RNG seeded with ``s``, and every other draw comes from its own generator, whose state
+is saved in its checkpoint with its actor, its learner's state (critics, targets, its slice of
+both Adam states), the noise schedule and the counters; the replay itself is journaled per
 episode in its folder (:class:`~pdrl.train.checkpoint.ReplayJournal`). A restarted run resumes
 every live member from the newest episode that all of them have checkpointed (each folder
 keeps two generations) and continues as if never stopped: on CPU the same metrics, bit for
