@@ -61,7 +61,8 @@ class BPTTResult:
     ``surrogate``: per iteration, the mean surrogate reward per step of that iteration's
     training batch (before its update); ``score`` / ``initial_score``: the TRUE mean reward per
     step of the trained / initial actor on the evaluation episodes; ``seconds``: training wall
-    time (excluding the two evaluations); ``actor``: the trained ``TensorDictModule``.
+    time (excluding the two evaluations); ``local_channels``: the actor's local read-out
+    channels; ``actor``: the trained ``TensorDictModule``.
     """
 
     env: str
@@ -76,6 +77,7 @@ class BPTTResult:
     score: float
     initial_score: float
     seconds: float
+    local_channels: int = 0
     surrogate: list[float] = field(default_factory=list)
     actor: TensorDictModule | None = field(default=None, repr=False)
 
@@ -215,6 +217,7 @@ def train_bptt(
         score=score(eval_env, actor, eval_seed),
         initial_score=initial_score,
         seconds=seconds,
+        local_channels=spec.algo.local_channels,
         surrogate=surrogate,
         actor=actor,
     )
@@ -259,8 +262,7 @@ def main(argv: list[str] | None = None) -> dict:
         seed=args.eval_seed,
         device=args.device,
     )
-    channels = actor_spec(args.env, args.action_dim, local).algo.local_channels
-    summary = {**result.to_dict(), "local_channels": channels, "references": refs}
+    summary = {**result.to_dict(), "references": refs}
     print(
         f"mean reward per step on {args.eval_episodes} eval episodes (seed {args.eval_seed}): "
         f"bptt {result.score:.4f} (initial {result.initial_score:.4f}), zero {refs['zero']:.4f}, "

@@ -7,12 +7,14 @@ test overrides only what it is about.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from torchrl.data import Bounded
 
 from pdrl.agents import ModelConfig, NoiseConfig, make_actor
 from pdrl.algorithms import ALGORITHMS
+from pdrl.config import compose_spec
 
 SMALL_MODEL: dict[str, Any] = {
     "encoder": "auto",
@@ -31,15 +33,8 @@ ACTOR_SETTINGS: dict[str, dict[str, Any]] = {
     "descriptor": {"descriptor_features": "raw", "fourier_freqs": 4, "local_channels": 8},
 }
 
-NOISE: dict[str, Any] = {
-    "kind": "gaussian",
-    "sigma_init": 0.5,
-    "sigma_end": 0.05,
-    "anneal_episodes": 50,
-    "ou_theta": 0.15,
-    "ou_dt": 0.01,
-    "correlation_length": 0.0,
-}
+NOISE: dict[str, Any] = dataclasses.asdict(compose_spec("logger=none").algo.noise)
+"""The noise settings a run trains with (``conf/algo/ddpg.yaml``)."""
 
 
 def small_model(**overrides: Any) -> ModelConfig:
@@ -76,5 +71,5 @@ def small_actor(
 
 
 def noise_config(**overrides: Any) -> NoiseConfig:
-    """A :class:`NoiseConfig` (conf/algo/ddpg.yaml's values), ``overrides`` applied."""
+    """A :class:`NoiseConfig` with :data:`NOISE`'s values, ``overrides`` applied."""
     return NoiseConfig(**{**NOISE, **overrides})
