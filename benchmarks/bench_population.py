@@ -18,6 +18,14 @@ Both ``train.member_batching`` paths are measured, interleaved the same way: ``l
 member's modules in turn, ``auto``'s choice on CPU) and ``vmap`` (one ``torch.func.vmap`` over
 the stacked weights, ``auto``'s choice on CUDA).
 
+The ceiling line bounds what any batching of the members could reach. One single run's update
+is also timed at ``algo.batch_size=1``: that time is an upper bound on the update's cost that
+does not grow with the batch (Python, dispatch, optimiser bookkeeping), the only part a
+population can share among its members. Everything else (the arithmetic and memory traffic of
+``batch_size`` samples) each member pays in full. Sharing that fixed cost ``F`` perfectly over
+``N`` members, with the population's own measured rollout cost ``R(N)``, gives the bound
+``(R(1) + U(1)) / (R(N) + U(1) - F + F / N)``.
+
 Checks (PASS/FAIL, exit status 1 on a FAIL): speed-up at N=30 >= 5x on pde_model k=100 and
 >= 2x on heat_invader k=100 (the targets of the seed-population issue).
 """
@@ -43,7 +51,14 @@ class Bench:
     """A population of ``n`` with one warm-up episode in its replay."""
 
     def __init__(
-        self, env: str, k: int, n: int, device: str, batching: str, extra: tuple[str, ...] = ()
+        self,
+        env: str,
+        k: int,
+        n: int,
+        device: str,
+        batching: str,
+        extra: tuple[str, ...] = (),
+        batch_size: int | None = None,
     ) -> None:
         self.spec = spec = run_spec(
             f"env={env}",
@@ -55,13 +70,15 @@ class Bench:
             "train.episodes=3",  # replay capacity: 3 episodes per member
             "algo.warmup_episodes=1",
             *extra,
+            *(() if batch_size is None else (f"algo.batch_size={batch_size}",)),
         )
         self.pop, self.updater = build(spec)
         collect(self.pop, PopulationPolicy(self.pop, mode="random"), spec.horizon)
         self.updater.update(4, episode=1)  # warm-up (allocations, caches)
 
-    def seed_step_seconds(self, updates: int) -> float:
-        """Seconds per seed-step: (rollout / (N T)) + (updates / (N U))."""
+    def seed_step_seconds(self, updates: int) -> tuple[float, float]:
+        """Seconds per seed-step of the rollout, ``rollout / (N T)``, and of the updates,
+        ``updates / (N U)``."""
         n, horizon = self.pop.size, self.spec.horizon
         rollout = collect(self.pop, PopulationPolicy(self.pop), horizon)
         t0 = time.perf_counter()
@@ -69,7 +86,7 @@ class Bench:
         if self.pop.device.startswith("cuda"):
             torch.cuda.synchronize()
         update = time.perf_counter() - t0
-        return rollout / (n * horizon) + update / (n * updates)
+        return rollout / (n * horizon), update / (n * updates)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,10 +109,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     keys = [(env, k, n, b) for env, k in CELLS for n in sizes for b in BATCHINGS]
     benches = {key: Bench(*key[:3], args.device, key[3], tuple(args.overrides)) for key in keys}
-    times: dict[tuple, list[float]] = {key: [] for key in keys}
+    for env, k in CELLS:  # the single run's update at batch size 1: its batch-free cost
+        benches[(env, k, "batch 1")] = Bench(
+            env, k, 1, args.device, "loop", tuple(args.overrides), batch_size=1
+        )
+    parts: dict[tuple, list[tuple[float, float]]] = {key: [] for key in benches}
     for _ in range(args.repeats):
         for key, bench in benches.items():
-            times[key].append(bench.seed_step_seconds(args.updates))
+            parts[key].append(bench.seed_step_seconds(args.updates))
+    times = {key: [sum(p) for p in ps] for key, ps in parts.items()}
     header = (
         f"{'env':13s} {'k':>4s} {'N':>3s} {'batching':8s} {'seed-steps/s min':>17s} "
         f"{'median':>8s} {'speed-up min':>13s} {'median':>7s}"
@@ -115,6 +137,16 @@ def main(argv: list[str] | None = None) -> int:
                     f"{1 / statistics.median(t):8.1f} {up_min:12.2f}x {up_median:6.2f}x"
                 )
         if 30 in sizes:
+            fixed = statistics.median(u for _, u in parts[(env, k, "batch 1")])
+            single_update = statistics.median(u for _, u in parts[(env, k, 1, "loop")])
+            rollout = min(
+                statistics.median(r for r, _ in parts[(env, k, 30, b)]) for b in BATCHINGS
+            )
+            bound = statistics.median(single) / (rollout + single_update - fixed + fixed / 30)
+            print(
+                f"  {env} update {1e3 * single_update:.1f} ms, of it at most {1e3 * fixed:.1f} ms "
+                f"batch-free (batch_size=1); ceiling of any batching at N=30: {bound:.2f}x"
+            )
             best = max(
                 statistics.median(single) / statistics.median(times[(env, k, 30, b)])
                 for b in BATCHINGS

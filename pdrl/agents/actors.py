@@ -214,13 +214,41 @@ class DescriptorActor(_FieldActor):
 
 def _sample_at(feature_map: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
     """Bilinear read of ``feature_map`` ``(N, h, w, C)`` at the normalised positions ``c[..., :2]``
-    ``(1 or N, k, p)`` -> ``(N, k, C)``, as one product with the interpolation weights."""
+    ``(1 or N, k, p)`` -> ``(N, k, C)``, as one (broadcast) product with the interpolation
+    weights, which leaves the result contiguous for the head's sums.
+
+    When one layout serves the batch and every position is a cell centre (the actuator centres
+    of a layout whose regions tile the map's cells), the read is that cell's features: a gather,
+    or the map itself when the layout lists every cell in order.
+    """
     n, h, w, channels = feature_map.shape
-    weights = bilinear_weights(c[..., :2], (h, w))  # (1 or N, k, h*w)
-    if weights.shape[0] == 1:  # one layout for the batch: a single (k, h*w) @ (h*w, N*C)
-        cells = feature_map.reshape(n, h * w, channels).transpose(0, 1).reshape(h * w, -1)
-        return (weights[0] @ cells).reshape(-1, n, channels).transpose(0, 1)
-    return torch.matmul(weights, feature_map.reshape(n, h * w, channels))
+    cells = feature_map.reshape(n, h * w, channels)
+    if c.shape[0] == 1:
+        index = centre_cells(c[0, :, :2], (h, w))
+        if index is not None:
+            if index.numel() == h * w and bool(
+                (index == torch.arange(h * w, device=index.device)).all()
+            ):
+                return cells
+            return cells.index_select(1, index)
+    return torch.matmul(bilinear_weights(c[..., :2], (h, w)), cells)  # (1 or N, k, h*w) @ cells
+
+
+CENTRE_TOLERANCE = 1e-4  # cell widths: float32 round-off of (j + 0.5) / w is far below it
+
+
+def centre_cells(xy: torch.Tensor, map_shape: tuple[int, int]) -> torch.Tensor | None:
+    """Flat cell indices ``(k,)`` of the positions ``xy`` ``(k, 2)`` when each lies within
+    :data:`CENTRE_TOLERANCE` of a cell centre of the ``(h, w)`` map (see :func:`bilinear_weights`
+    for the convention), else ``None``."""
+    h, w = map_shape
+    pos = torch.stack((xy[:, 1] * h, xy[:, 0] * w), dim=-1) - 0.5  # (row, col) in cells
+    nearest = pos.round()
+    inside = (nearest >= 0).all() & (nearest[:, 0] < h).all() & (nearest[:, 1] < w).all()
+    if not bool(inside & ((pos - nearest).abs() <= CENTRE_TOLERANCE).all()):
+        return None
+    rows, cols = nearest.long().unbind(-1)
+    return rows * w + cols
 
 
 def bilinear_weights(xy: torch.Tensor, map_shape: tuple[int, int]) -> torch.Tensor:

@@ -10,7 +10,7 @@ from agent_helpers import small_actor, small_model
 from torchrl.data import Bounded
 
 from pdrl.agents import make_actor, make_critic
-from pdrl.agents.actors import ActionScaler, bilinear_weights
+from pdrl.agents.actors import ActionScaler, _sample_at, bilinear_weights, centre_cells
 from pdrl.agents.encoders import FieldFeatureMap
 from pdrl.algorithms import ALGO_NAMES
 from pdrl.config import compose_spec
@@ -89,6 +89,34 @@ def test_bilinear_weights_interpolate_and_read_cell_centres_exactly():
     out = bilinear_weights(xy, (h, w))
     torch.testing.assert_close(out.sum(-1), torch.ones(2))
     torch.testing.assert_close(out @ values, torch.tensor([0.5, float(h * w - 1)]))
+
+
+@pytest.mark.parametrize("order", ["in order", "shuffled", "off centre"])
+def test_the_read_at_cell_centres_is_the_bilinear_read(order):
+    """At cell centres the read-out gathers the cells (or returns the map when the layout lists
+    every cell in order); its values and gradients are the dense bilinear product's."""
+    h, w, n, channels = 4, 5, 3, 2
+    centres = torch.tensor([[(j + 0.5) / w, (i + 0.5) / h] for i in range(h) for j in range(w)])
+    if order == "shuffled":
+        centres = centres[torch.randperm(h * w, generator=torch.Generator().manual_seed(0))][:7]
+    if order == "off centre":
+        centres = centres + torch.tensor([0.3 / w, 0.0])
+    expected_cells = None if order == "off centre" else (centres * torch.tensor([w, h])).long()
+    index = centre_cells(centres, (h, w))
+    if expected_cells is None:
+        assert index is None
+    else:
+        assert index.tolist() == (expected_cells[:, 1] * w + expected_cells[:, 0]).tolist()
+    fmap = torch.randn(n, h, w, channels, requires_grad=True)
+    dense = torch.einsum("kc,nce->nke", bilinear_weights(centres, (h, w)), fmap.reshape(n, -1, 2))
+    read = _sample_at(fmap, centres.unsqueeze(0))
+    torch.testing.assert_close(read, dense)
+    grad = torch.randn_like(read)
+    (fast,) = torch.autograd.grad(read, fmap, grad)
+    (slow,) = torch.autograd.grad(dense, fmap, grad)
+    torch.testing.assert_close(fast, slow)
+    if order == "in order":
+        assert read.data_ptr() == fmap.data_ptr()  # the map itself, no copy
 
 
 def test_local_actor_responds_to_the_field_near_each_actuator():
