@@ -108,7 +108,8 @@ def test_the_read_at_cell_centres_is_the_bilinear_read(order):
     else:
         assert index.tolist() == (expected_cells[:, 1] * w + expected_cells[:, 0]).tolist()
     fmap = torch.randn(n, h, w, channels, requires_grad=True)
-    dense = torch.einsum("kc,nce->nke", bilinear_weights(centres, (h, w)), fmap.reshape(n, -1, 2))
+    weights = bilinear_weights(centres, (h, w))
+    dense = torch.einsum("kc,nce->nke", weights, fmap.reshape(n, h * w, channels))
     read = _sample_at(fmap, centres.unsqueeze(0))
     torch.testing.assert_close(read, dense)
     grad = torch.randn_like(read)
