@@ -226,9 +226,7 @@ def _sample_at(feature_map: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
     if c.shape[0] == 1:
         index = centre_cells(c[0, :, :2], (h, w))
         if index is not None:
-            if index.numel() == h * w and bool(
-                (index == torch.arange(h * w, device=index.device)).all()
-            ):
+            if torch.equal(index, torch.arange(h * w, device=index.device)):
                 return cells
             return cells.index_select(1, index)
     return torch.matmul(bilinear_weights(c[..., :2], (h, w)), cells)  # (1 or N, k, h*w) @ cells
