@@ -1,7 +1,7 @@
 """Score a trained actor on its run's env or on another actuator layout, beside the references.
 
     python -m pdrl.evaluate RUN_DIR [--action-dim K] [--jitter SIGMA] [--layout-seed S]
-        [--episodes N] [--seed S] [--gif PATH] [--device cpu]
+        [--episodes N] [--seed S] [--gif PATH] [--structure] [--device cpu]
 
 Loads ``RUN_DIR/actor.pt`` and the env of ``RUN_DIR/config.yaml`` and prints the actor's mean
 reward per step next to the zero action, the best constant action and the proportional
@@ -15,8 +15,9 @@ actuator centre by ``N(0, SIGMA^2)`` per coordinate (normalised units, seed ``--
 inside the room) and re-partitions the floor among them (Voronoi). Only a descriptor actor
 (``ddpg_ad``, ``td3_ad``), which reads the descriptors, runs on another layout; the others
 have ``k`` fixed outputs and are refused. ``--gif PATH`` writes the first episode of the
-actor (field, actuator partition, reward per step). Exit status 0, or 2 with one ``error:``
-line for bad input.
+actor (field, actuator partition, reward per step). ``--structure`` also prints where the
+spatial pattern of the actor's (and the proportional controller's) actions comes from
+(:func:`action_structure`). Exit status 0, or 2 with one ``error:`` line for bad input.
 """
 
 from __future__ import annotations
@@ -30,10 +31,18 @@ import yaml
 
 from pdrl.agents.io import actor_from_payload
 from pdrl.algorithms import ALGORITHMS
-from pdrl.baselines import ConstantAction, best_constant, proportional, score, zero_action
-from pdrl.envs import make_env
+from pdrl.baselines import (
+    ConstantAction,
+    best_constant,
+    proportional,
+    region_means,
+    score,
+    zero_action,
+)
+from pdrl.envs import PDEModelEnv, make_env
 from pdrl.envs.actuators import Layout, voronoi_layout
 from pdrl.envs.base import FieldControlEnv
+from pdrl.train.diagnostics import along_share, nan_mean, rowwise_pearson, shared_share
 
 EXIT_BAD_INPUT = 2
 JITTER_MARGIN = 0.01  # jittered centres are kept in [margin, 1 - margin]^2
@@ -126,6 +135,29 @@ def scores(env: FieldControlEnv, config: dict, actor, seed: int) -> dict[str, fl
     return {label: score(env, policy, seed) for label, policy in policies.items()}
 
 
+def action_structure(env: FieldControlEnv, policy, seed: int) -> dict[str, float]:
+    """Where the spatial variation of ``policy``'s actions comes from, on the env's episodes of
+    ``seed`` (every step; see :mod:`pdrl.train.diagnostics`): ``shared_share`` (one pattern
+    common to all episodes), ``action_corr`` (with ``-Tbar``) and, on PDE Model,
+    ``disturbance_share`` (along ``-S_o``, the episode's stationary disturbance)."""
+    env.set_seed(seed)
+    with torch.no_grad():
+        rollout = env.rollout(env.horizon, policy, break_when_any_done=False)
+    action = rollout.get("action")  # (E, T, k)
+    k = env.action_dim
+    labels = env.layout.labels.flatten().to(env.device)
+    region_temp = region_means(rollout.get("observation").flatten(0, 1), labels, k)
+    out = {
+        "shared_share": shared_share(action),
+        "action_corr": nan_mean(rowwise_pearson(action.flatten(0, 1), -region_temp)),
+    }
+    if isinstance(env, PDEModelEnv):  # the disturbance stays until the next reset
+        out["disturbance_share"] = along_share(
+            action, -region_means(env.disturbance, labels, k)[:, None]
+        )
+    return out
+
+
 def main(argv: list[str] | None = None) -> dict[str, float]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
@@ -135,6 +167,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--episodes", type=int, default=None, help="default: the run's")
     parser.add_argument("--seed", type=int, default=None, help="default: the run's eval seed")
     parser.add_argument("--gif", type=Path, default=None)
+    parser.add_argument(
+        "--structure", action="store_true", help="also print where the action pattern comes from"
+    )
     parser.add_argument("--device", default="cpu")
     args = parser.parse_args(argv)
     try:
@@ -157,10 +192,13 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
             seed,
             args.device,
         )
+        try:
+            actor = actor_from_payload(payload, device=args.device)
+        except ValueError as err:  # e.g. the payload of an older pdrl
+            raise BadInput(f"{args.run_dir / 'actor.pt'}: {err}") from err
     except BadInput as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(EXIT_BAD_INPUT)
-    actor = actor_from_payload(payload, device=args.device)
     results = scores(env, config, actor, seed)
     layout = f"k={env.action_dim}" + (f", jitter {args.jitter}" if args.jitter else "")
     print(
@@ -169,6 +207,13 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     )
     for label, value in results.items():
         print(f"  {label:<28} {value:10.5f}")
+    if args.structure:
+        print("the actions' spatial pattern (shares of its variance; action_corr: with -Tbar):")
+        for label, policy in (("actor", actor), ("proportional", proportional(env))):
+            parts = ", ".join(
+                f"{n} {v:.3f}" for n, v in action_structure(env, policy, seed).items()
+            )
+            print(f"  {label:<28} {parts}")
     if args.gif is not None:
         from pdrl.render import write_episode
 

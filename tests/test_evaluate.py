@@ -14,9 +14,11 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from pdrl.algorithms import ALGORITHMS
+from pdrl.baselines import ConstantAction, proportional, region_means
 from pdrl.config import validate_config
+from pdrl.envs import make_env
 from pdrl.envs.actuators import layout_for
-from pdrl.evaluate import EXIT_BAD_INPUT, jittered, main
+from pdrl.evaluate import EXIT_BAD_INPUT, action_structure, jittered, main
 from pdrl.train import Trainer
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -72,6 +74,33 @@ def test_descriptor_actors_run_zero_shot_on_other_layouts(runs, algo, tmp_path):
     assert (tmp_path / "ep.gif").stat().st_size > 0
 
 
+def test_structure_tells_a_fixed_pattern_from_feedback_on_the_disturbance(runs, capsys):
+    env = make_env("pde_model", 16, num_envs=6, seed=0)
+    pattern = torch.linspace(-0.5, 0.5, 16)[
+        torch.randperm(16, generator=torch.Generator().manual_seed(0))
+    ]
+
+    def fixed(td):  # the same pattern in every state
+        td.set("action", pattern.expand(*td.batch_size, 16).clone())
+        return td
+
+    def cancel(td):  # u = -S_o: the pattern is the episode's disturbance
+        td.set("action", -region_means(env.disturbance, env.layout.labels.flatten(), 16))
+        return td
+
+    still = action_structure(env, fixed, seed=3)
+    assert still["shared_share"] == pytest.approx(1.0)
+    feedback = action_structure(env, cancel, seed=3)
+    assert feedback["disturbance_share"] == pytest.approx(1.0)
+    assert feedback["shared_share"] < 0.5  # each episode has its own disturbance
+    prop = action_structure(env, proportional(env), seed=3)
+    assert prop["action_corr"] == pytest.approx(1.0, abs=0.02)  # u = -gain * Tbar, unsaturated
+    assert math.isnan(action_structure(env, ConstantAction(env, 0.3), seed=3)["shared_share"])
+    main([str(runs["ddpg"]), "--structure"])
+    out = capsys.readouterr().out
+    assert "shared_share" in out and "disturbance_share" in out
+
+
 def test_jittered_layout_moves_the_centres_and_keeps_every_region():
     base = layout_for(100, (50, 50))
     moved = jittered(base, 0.02, seed=3)
@@ -104,3 +133,17 @@ def test_a_folder_without_a_finished_run_is_refused(tmp_path, capsys):
         main([str(tmp_path)])
     assert exit_info.value.code == EXIT_BAD_INPUT
     assert "must be a finished pdrl run folder" in capsys.readouterr().err
+
+
+def test_an_actor_file_of_an_older_pdrl_is_refused(runs, tmp_path, capsys):
+    old = tmp_path / "old_run"
+    old.mkdir()
+    (old / "config.yaml").write_text((runs["ddpg"] / "config.yaml").read_text())
+    payload = torch.load(runs["ddpg"] / "actor.pt", weights_only=True)
+    del payload["actor"]  # the format before the payload named its actor
+    torch.save(payload, old / "actor.pt")
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(old)])
+    assert exit_info.value.code == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {old / 'actor.pt'}: ") and "older pdrl" in err

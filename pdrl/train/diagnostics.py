@@ -15,6 +15,18 @@ Both lie in ``[-1, 1]``; a critic (policy) without spatial credit assignment, wh
 either vector is constant across actuators (a saturated policy, a uniform field) has no
 correlation and is left out of the mean; with no state left the value is NaN.
 
+Where a policy's spatial pattern comes from (``python -m pdrl.evaluate RUN --structure``, not
+logged in training), with ``u`` centred across actuators in every state:
+
+- ``shared_share``: the share of its spatial variance that is one pattern common to every
+  evaluation episode at that step (state-independent); 1 when every episode gets the same
+  pattern, about ``1/E`` for ``E`` episodes with unrelated patterns;
+- ``along_share``: the share along a given direction per state, e.g. ``-S_o``, PDE Model's
+  disturbance, which a policy that cancels it follows.
+
+A state-independent pattern heats or cools its own regions, so the temperature then follows
+the action and ``action_corr`` turns negative although nothing in it reacts to the state.
+
 :func:`credit_assignment` is the arithmetic on tensors; :func:`critic_action_gradient` and
 :func:`credit_diagnostics` take the critic and the evaluation rollout. Nothing here draws
 from a random number generator, and the critic's parameters get no gradient.
@@ -82,6 +94,52 @@ def credit_assignment(dq_du: Tensor, action: Tensor, region_temp: Tensor) -> dic
         "credit_corr": nan_mean(rowwise_pearson(dq_du, target)),
         "action_corr": nan_mean(rowwise_pearson(action, target)),
     }
+
+
+def _centred(values: Tensor) -> Tensor:
+    """``values`` (float64) minus its mean over the last dim."""
+    values = values.double()
+    return values - values.mean(dim=-1, keepdim=True)
+
+
+def shared_share(action: Tensor) -> float:
+    """Share of the actions' spatial variance common to all episodes, step by step.
+
+    Args:
+        action: ``(E, T, k)``, ``E >= 2`` episodes of ``T`` steps, ``k >= 2`` actuators.
+    Returns:
+        ``sum_t E * ||mean_e c[e, t]||^2 / sum_{e,t} ||c[e, t]||^2`` in ``[0, 1]`` with ``c`` the
+        actions centred across actuators; NaN when no action varies across actuators.
+    """
+    if action.ndim != 3 or action.shape[0] < 2:
+        raise ValueError(f"action must be (E >= 2, T, k), got {tuple(action.shape)}")
+    centred = _centred(action)
+    total = centred.square().sum()
+    if total == 0:
+        return math.nan
+    shared = centred.mean(dim=0).square().sum() * action.shape[0]
+    return float(shared / total)
+
+
+def along_share(action: Tensor, direction: Tensor) -> float:
+    """Share of the actions' spatial variance along ``direction``, state by state.
+
+    Args:
+        action: ``(..., k)``.
+        direction: broadcastable to ``action``; each state's vector, centred across actuators,
+            is the direction (its sign and length do not matter).
+    Returns:
+        ``sum (c . d)^2 / ||d||^2 / sum ||c||^2`` in ``[0, 1]`` over the states, ``c`` and ``d``
+        centred; states where ``d`` is constant count with no share; NaN when no action varies.
+    """
+    centred = _centred(action)
+    axis = _centred(direction).expand_as(centred)
+    total = centred.square().sum()
+    if total == 0:
+        return math.nan
+    norm2 = axis.square().sum(dim=-1)
+    along = (centred * axis).sum(dim=-1).square() / norm2.clamp_min(torch.finfo(torch.float64).tiny)
+    return float(torch.where(norm2 > 0, along, 0.0).sum() / total)
 
 
 def critic_action_gradient(critic: TensorDictModuleBase, states: TensorDictBase) -> Tensor:

@@ -1,4 +1,5 @@
-"""The credit-assignment diagnostic on hand-built critics whose dQ/du is known in closed form.
+"""The credit-assignment diagnostic on hand-built critics whose dQ/du is known in closed form,
+and the shares of an action pattern on actions built from known parts.
 
 Expected values are computed here with numpy (region means from explicit cell masks,
 correlations with ``np.corrcoef``), independently of ``pdrl.baselines.region_means`` and of
@@ -17,10 +18,12 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 
 from pdrl.train.diagnostics import (
+    along_share,
     credit_assignment,
     credit_diagnostics,
     critic_action_gradient,
     rowwise_pearson,
+    shared_share,
 )
 
 # a 4x4 grid split into k = 4 regions of uneven sizes (2, 6, 4 and 4 cells)
@@ -151,3 +154,39 @@ def test_states_with_a_constant_vector_are_skipped_and_all_skipped_is_nan():
 def test_rowwise_pearson_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match="one shape"):
         rowwise_pearson(torch.zeros(2, 3), torch.zeros(2, 4))
+
+
+def _orthonormal_centred(n: int, k: int, seed: int) -> np.ndarray:
+    """``n`` orthonormal vectors of length ``k``, each with zero mean (so centring keeps them)."""
+    rng = np.random.default_rng(seed)
+    basis = np.linalg.qr(np.column_stack([np.ones(k), rng.normal(size=(k, n))]))[0]
+    return basis[:, 1:].T
+
+
+def test_shared_share_splits_a_common_pattern_from_per_episode_parts():
+    e, t, k = 4, 3, 9
+    vecs = _orthonormal_centred(e + 1, k, seed=0)
+    common, own = vecs[0], vecs[1:]  # own[i] is episode i's, orthogonal to common and the rest
+    a, b = 2.0, 0.5
+    action = np.stack([[a * common + b * own[i] + 7.0 for _ in range(t)] for i in range(e)])
+    # per state ||c||^2 = a^2 + b^2; the episode mean is a*common + b*mean(own)
+    shared = e * (a**2 + b**2 / e)
+    expected = shared / (e * (a**2 + b**2))
+    assert shared_share(torch.tensor(action)) == pytest.approx(expected, rel=1e-12)
+    assert shared_share(torch.tensor(np.stack([[common] * t] * e))) == pytest.approx(1.0)
+    assert math.isnan(shared_share(torch.full((e, t, k), 3.0)))  # no spatial variation at all
+    with pytest.raises(ValueError, match="E >= 2"):
+        shared_share(torch.zeros(1, t, k))
+
+
+def test_along_share_is_the_squared_cosine_weighted_by_variance():
+    k = 8
+    d1, d2, w = _orthonormal_centred(3, k, seed=1)
+    # state 0: -3 d1 + 4 w (share 9/25 along d1); state 1: exactly along d2 (share 1)
+    action = torch.tensor(np.stack([-3 * d1 + 4 * w, 2 * d2]) + 1.5)
+    direction = torch.tensor(np.stack([10 * d1 - 4.0, -d2]))  # sign, length, offset do not matter
+    expected = (9.0 + 4.0) / (25.0 + 4.0)
+    assert along_share(action, direction) == pytest.approx(expected, rel=1e-12)
+    flat = torch.tensor(np.stack([np.full(k, 2.0), -d2]))  # a constant direction has no share
+    assert along_share(action, flat) == pytest.approx(4.0 / 29.0, rel=1e-12)
+    assert math.isnan(along_share(torch.ones(2, k), direction))
