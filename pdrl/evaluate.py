@@ -182,6 +182,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         seed = int(config["train"]["eval_seed"]) if args.seed is None else args.seed
         if episodes < 1 or seed < 0:
             raise BadInput(f"--episodes must be >= 1 and --seed >= 0, got {episodes}, {seed}")
+        if args.structure and episodes < 2:
+            raise BadInput(
+                f"--structure compares episodes: it needs --episodes >= 2, got {episodes}"
+            )
         env = build_env(
             config,
             payload,

@@ -118,6 +118,7 @@ def test_jittered_layout_moves_the_centres_and_keeps_every_region():
         ("ddpg_ad", ["--jitter", "-1"], "--jitter must be >= 0, got -1.0"),
         ("ddpg_ad", ["--action-dim", "0"], "--action-dim must be >= 1, got 0"),
         ("ddpg_ad", ["--action-dim", "7"], "env=pde_model with action_dim=7"),
+        ("ddpg", ["--structure", "--episodes", "1"], "it needs --episodes >= 2, got 1"),
     ],
 )
 def test_bad_input_exits_2_with_one_error_line(runs, algo, args, message, capsys):
