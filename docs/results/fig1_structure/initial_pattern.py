@@ -2,7 +2,8 @@
 
     python docs/results/fig1_structure/initial_pattern.py RUNS/pde_model/k36/ddpg/seed{5..10}
 
-For each run folder of seed ``s``: the initial actor of the single run ``seed=s`` (what
+For each run folder of seed ``s`` (a run with default settings: only its env, action_dim,
+algo and seed are read): the initial actor of the single run ``seed=s`` (what
 ``build_population`` builds, which member ``s`` of a population also starts from) and the
 trained ``actor.pt``, on the same 16 evaluation episodes. Prints the spatial std of each one's
 shared pattern (the actions centred across actuators, averaged over episodes and steps) and
