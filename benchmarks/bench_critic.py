@@ -27,7 +27,7 @@ import sys
 import time
 
 import torch
-from common import build, collect, run_spec
+from common import build, check, collect, run_spec
 
 from pdrl.train.components import PopulationPolicy
 from pdrl.train.learners.base import Learner
@@ -80,11 +80,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:14s} {min(ts):7.2f} {med:7.2f} {med / base:6.2f}")
         if (env, k) == ("heat_invader", 200):
             ratio = statistics.median(times["field"]) / base
-            passed = ratio <= 2.0
-            ok &= passed
-            print(
-                f"field / concat critic at heat_invader k=200: {ratio:.2f}x (<= 2x) "
-                f"{'PASS' if passed else 'FAIL'}"
+            ok &= check(
+                ratio <= 2.0, f"field / concat critic at heat_invader k=200: {ratio:.2f}x (<= 2x)"
             )
     return 0 if ok else 1
 

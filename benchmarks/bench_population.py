@@ -38,7 +38,7 @@ import sys
 import time
 
 import torch
-from common import build, collect, run_spec
+from common import build, check, collect, run_spec
 
 from pdrl.train.components import PopulationPolicy
 
@@ -151,11 +151,10 @@ def main(argv: list[str] | None = None) -> int:
                 statistics.median(single) / statistics.median(times[(env, k, 30, b)])
                 for b in BATCHINGS
             )
-            passed = best >= TARGETS[env]
-            ok &= passed
-            print(
+            ok &= check(
+                best >= TARGETS[env],
                 f"  {env} speed-up at N=30 (median, best batching): {best:.2f}x "
-                f"(target >= {TARGETS[env]:.0f}x) {'PASS' if passed else 'FAIL'}"
+                f"(target >= {TARGETS[env]:.0f}x)",
             )
     return 0 if ok else 1
 

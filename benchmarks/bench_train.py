@@ -28,7 +28,7 @@ import sys
 import time
 
 import torch
-from common import build, collect, run_spec
+from common import build, check, collect, run_spec
 
 from pdrl.agents import SharedInputEnsemble
 from pdrl.algorithms import ALGO_NAMES
@@ -138,18 +138,16 @@ def main(argv: list[str] | None = None) -> int:
     ok = True
     ratios = ad_vs_ddpg("heat_invader", 200, updates)
     ratio = statistics.median(ratios)
-    passed = ratio <= 1.5
-    ok &= passed
-    print(
+    ok &= check(
+        ratio <= 1.5,
         f"ddpg_ad / ddpg per update, heat_invader k=200, interleaved x{len(ratios)}: "
-        f"min {min(ratios):.2f}x, median {ratio:.2f}x (<= 1.5x) {'PASS' if passed else 'FAIL'}"
+        f"min {min(ratios):.2f}x, median {ratio:.2f}x (<= 1.5x)",
     )
     speedup = ensemble_vs_loop()
-    passed = speedup >= 10
-    ok &= passed
-    print(
+    ok &= check(
+        speedup >= 10,
         f"ddpg_sep ensemble vs Python loop of 256 heads (fwd+bwd, batch 64): {speedup:.1f}x "
-        f"faster (>= 10x) {'PASS' if passed else 'FAIL'}"
+        "faster (>= 10x)",
     )
     return 0 if ok else 1
 

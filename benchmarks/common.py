@@ -1,6 +1,6 @@
 """Shared set-up of the training benchmarks: a run's spec from Hydra overrides, its population
 and learner, and filling a population's replay with collected episodes (the pieces
-``python -m pdrl.run`` uses)."""
+``python -m pdrl.run`` uses); and the PASS/FAIL line of a benchmark's checks."""
 
 from __future__ import annotations
 
@@ -39,3 +39,9 @@ def collect(pop: Population, policy: PopulationPolicy, steps: int) -> float:
     flat = batch.select(*REPLAY_KEYS).reshape(pop.size, -1)
     pop.replay.extend({key: flat.get(key) for key in REPLAY_KEYS})
     return seconds
+
+
+def check(passed: bool, line: str) -> bool:
+    """Print ``line`` followed by PASS or FAIL; returns ``passed`` (for ``ok &= check(...)``)."""
+    print(f"{line} {'PASS' if passed else 'FAIL'}")
+    return passed
