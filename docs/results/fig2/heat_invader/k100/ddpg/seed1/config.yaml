@@ -36,13 +36,15 @@ algo:
     anneal_episodes: 50
     ou_theta: 0.15
     ou_dt: 0.01
+    correlation_length: 0.0
 logger:
-  name: none
+  name: csv
 action_dim: 100
 seed: 1
+population: 5
 device: cpu
 num_threads: 1
-plot: false
+plot: true
 model:
   encoder: auto
   hidden: 128
@@ -58,4 +60,7 @@ train:
   eval_episodes: 5
   eval_seed: 1000003
   checkpoint_every: 1
+  restart: false
+  eval_frames: true
+  member_batching: auto
   progress: false
