@@ -181,6 +181,16 @@ def test_eval_figure_points_are_seed_mean_and_se_at_evaluated_episodes(eval_swee
         assert ys.min() == pytest.approx(mean - se) and ys.max() == pytest.approx(mean + se)
 
 
+def test_legend_sits_below_the_panel_inside_the_saved_figure(eval_sweep, drawn):
+    plot_sweep(eval_sweep)
+    for fig, ax in drawn:
+        fig.canvas.draw()  # constrained layout places the legend
+        legend = ax.get_legend().get_window_extent()
+        panel = ax.get_window_extent()
+        assert legend.y1 < panel.y0  # it covers no curve
+        assert legend.y0 >= 0 and legend.x0 >= 0 and legend.x1 <= fig.bbox.x1  # not cut off
+
+
 def test_summary_has_a_final_evaluation_row_per_cell(eval_sweep):
     plot_sweep(eval_sweep)
     out = eval_sweep / "figures"
