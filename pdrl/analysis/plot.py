@@ -78,7 +78,7 @@ from pdrl.analysis.runs import (
 from pdrl.validation import check_choice, check_int
 
 MAX_COLUMNS = 4
-PANEL_SIZE = (4.2, 4.2)  # inches per panel, legend below it included
+PANEL_SIZE = (4.2, 4.8)  # inches per panel, legend below it included
 METRIC_CHOICES = {"mean_reward": (TRAIN_METRIC,), "eval_mean_reward": (EVAL_METRIC,)}
 METRIC_CHOICES["both"] = METRIC_CHOICES["mean_reward"] + METRIC_CHOICES["eval_mean_reward"]
 """``--metric`` value -> the metrics.csv columns drawn, each in its own figure."""
@@ -167,7 +167,7 @@ def plot_env(
         ax.set_ylabel(y_label(panel[0]))
         ax.grid(alpha=0.3)
         # below the panel: inside, seven entries hide the curves wherever they go
-        ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2)
+        ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.17))
     return fig
 
 
