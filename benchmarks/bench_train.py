@@ -17,7 +17,8 @@ in the same run (printed as PASS/FAIL; exit status 1 on a FAIL):
 * ``ddpg_ad`` per update at k=200 (Heat Invader, same CNN encoder) <= 1.5 x ``ddpg``'s, the
   two timed back to back in each of 5 repeats (min and median of the ratios);
 * ``ddpg_sep``'s ensemble heads (forward + backward, batch 64, k=256) >= 10 x faster than a
-  Python loop over ``k`` separate ``nn.Sequential`` heads with the same weights.
+  Python loop over ``k`` separate ``nn.Sequential`` heads with the same weights, the two
+  timed back to back in each of 5 repeats (min and median of the ratios; median checked).
 """
 
 from __future__ import annotations
@@ -82,30 +83,31 @@ def ad_vs_ddpg(env: str, k: int, updates: int, repeats: int = 5) -> list[float]:
     return ratios
 
 
-def ensemble_vs_loop(k: int = 256, h: int = 128, m: int = 8, batch: int = 64) -> float:
-    """Speed-up of :class:`SharedInputEnsemble` over a Python loop of ``k`` heads (fwd+bwd)."""
+def ensemble_vs_loop(
+    k: int = 256, h: int = 128, m: int = 8, batch: int = 64, calls: int = 20, repeats: int = 5
+) -> list[float]:
+    """Per-repeat speed-ups of :class:`SharedInputEnsemble` over a Python loop of ``k`` heads
+    (fwd+bwd, ``calls`` each), the two timed back to back in each repeat (interleaved)."""
     torch.manual_seed(0)
     ens = SharedInputEnsemble(h, m, k)
     heads = torch.nn.ModuleList(ens.member(i) for i in range(k))
     x = torch.randn(batch, h, requires_grad=True)
-
-    def run_ens() -> None:
-        ens(x).sum().backward()
-
-    def run_loop() -> None:
-        torch.cat([head(x) for head in heads], dim=-1).sum().backward()
-
-    def best(fn, n: int = 20) -> float:
-        fn()
-        times = []
-        for _ in range(3):
+    variants = {
+        "loop": lambda: torch.cat([head(x) for head in heads], dim=-1).sum().backward(),
+        "ensemble": lambda: ens(x).sum().backward(),
+    }
+    for fn in variants.values():
+        fn()  # warm-up
+    ratios = []
+    for _ in range(repeats):
+        seconds = {}
+        for name, fn in variants.items():
             t0 = time.perf_counter()
-            for _ in range(n):
+            for _ in range(calls):
                 fn()
-            times.append((time.perf_counter() - t0) / n)
-        return min(times)
-
-    return best(run_loop) / best(run_ens)
+            seconds[name] = time.perf_counter() - t0
+        ratios.append(seconds["loop"] / seconds["ensemble"])
+    return ratios
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,11 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         f"ddpg_ad / ddpg per update, heat_invader k=200, interleaved x{len(ratios)}: "
         f"min {min(ratios):.2f}x, median {ratio:.2f}x (<= 1.5x)",
     )
-    speedup = ensemble_vs_loop()
+    speedups = ensemble_vs_loop()
+    speedup = statistics.median(speedups)
     ok &= check(
         speedup >= 10,
-        f"ddpg_sep ensemble vs Python loop of 256 heads (fwd+bwd, batch 64): {speedup:.1f}x "
-        "faster (>= 10x)",
+        f"ddpg_sep ensemble vs Python loop of 256 heads (fwd+bwd, batch 64), interleaved "
+        f"x{len(speedups)}: min {min(speedups):.1f}x, median {speedup:.1f}x faster (>= 10x)",
     )
     return 0 if ok else 1
 
